@@ -1,0 +1,214 @@
+"""``LegibleReach-v0``: the xArm6 reaches for a goal beside a distraction, legibly for an
+observer at a given viewpoint.
+
+Each episode samples a goal, a distraction (the paper's ranges, ``ScenarioSampling``) and a
+viewpoint (side or top by default); ``reset(options={"scenario": ...})`` fixes them instead.
+
+Action (``control_mode="torque"``, the default; Box(-1, 1, (6,))):
+    joint torques as fractions of UFACTORY's effort limits (50, 50, 32, 32, 32, 20) N m,
+    held for ``frame_skip`` = 20 physics steps of 2 ms (25 Hz), 100 actions per episode (4 s).
+Action (``control_mode="position"``; Box(joint lower, joint upper, (6,))):
+    joint targets in radians, tracked by position servos (the same actuators with PD gains,
+    force-limited to the effort limits). Used by behaviour cloning and expert replay.
+
+Observation (Box(-inf, inf, (36,)), float32):
+
+=======  ============================================================  =========
+index    quantity                                                      unit
+=======  ============================================================  =========
+0-5      joint angles joint1..joint6                                   rad
+6-11     joint velocities x ``velocity_scale`` (0.1)                   rad/s/10
+12-14    tool-tip position                                             m
+15-18    tool-tip orientation quaternion (w, x, y, z)                  -
+19-21    goal position                                                 m
+22-24    distraction position                                          m
+25-27    goal - tool tip                                               m
+28-30    distraction - tool tip                                        m
+31-32    distraction - tool tip, projected into the viewpoint's plane  m
+33-35    viewpoint encoding: unit viewing direction                    -
+=======  ============================================================  =========
+
+Reward: Eq. 1 of the paper (``robot.reward``); ``info`` carries every term (``reward_goal``,
+``reward_distraction``, ``reward_rotation``, ``reward_table``), the raw quantities (``d_goal``,
+``d_distract``, ``e_rot``, ``tip_height``), ``is_success`` (tool tip within
+``success_tolerance`` of the goal) and ``is_success_10cm`` (the paper's code's threshold).
+
+Episodes are truncated after ``max_steps``; with ``terminate_on_success`` they end on success.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from robot.model import EFFORT_LIMITS, START_QPOS, forward_kinematics, joint_limits, load_model, tool_tip_pose
+from robot.reward import RewardConfig, reward_terms
+from robot.scenario import Scenario, ScenarioSampling, sample_scenario
+from robot.viewpoint import Viewpoint
+
+OBSERVATION_SIZE = 36
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    frame_skip: int = 20
+    max_steps: int = 100
+    control_mode: str = "torque"  # or "position"
+    gravity_compensation: bool = True
+    success_tolerance: float = 0.02  # m; the paper's code used 0.1
+    paper_success_tolerance: float = 0.1
+    terminate_on_success: bool = False
+    velocity_scale: float = 0.1
+    start_qpos: tuple[float, ...] = tuple(START_QPOS)
+    start_noise: float = 0.0  # rad, uniform per joint around start_qpos
+    position_kp: tuple[float, ...] = (600.0, 600.0, 400.0, 200.0, 150.0, 60.0)
+    position_kv: tuple[float, ...] = (40.0, 40.0, 25.0, 10.0, 8.0, 3.0)
+    sampling: ScenarioSampling = field(default_factory=ScenarioSampling)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+
+    def __post_init__(self) -> None:
+        if self.control_mode not in ("torque", "position"):
+            raise ValueError(f"control_mode must be 'torque' or 'position', got {self.control_mode!r}")
+        if self.frame_skip < 1 or self.max_steps < 1:
+            raise ValueError("frame_skip and max_steps must be positive")
+
+
+def default_config(**overrides: Any) -> EnvConfig:
+    return replace(EnvConfig(), **overrides)
+
+
+class LegibleReachEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+
+    def __init__(self, config: EnvConfig | None = None, render_mode: str | None = None, **overrides: Any):
+        self.config = replace(config or EnvConfig(), **overrides)
+        self.render_mode = render_mode
+        self.model = load_model(self.config.gravity_compensation)
+        self.data = mujoco.MjData(self.model)
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.dt)}
+        self._limits = joint_limits(self.model)
+        self._configure_actuators()
+        self._goal_body = self.model.body("goal").mocapid[0]
+        self._distraction_body = self.model.body("distraction").mocapid[0]
+        self.observation_space = spaces.Box(-np.inf, np.inf, (OBSERVATION_SIZE,), dtype=np.float32)
+        if self.config.control_mode == "torque":
+            self.action_space = spaces.Box(-1.0, 1.0, (6,), dtype=np.float32)
+        else:
+            self.action_space = spaces.Box(self._limits[:, 0].astype(np.float32),
+                                           self._limits[:, 1].astype(np.float32), dtype=np.float32)
+        _, self._goal_quat = forward_kinematics(self.model, mujoco.MjData(self.model), np.asarray(self.config.start_qpos))
+        self.scenario: Scenario | None = None
+        self._steps = 0
+        self._renderer: mujoco.Renderer | None = None
+
+    @property
+    def dt(self) -> float:
+        return self.model.opt.timestep * self.config.frame_skip
+
+    @property
+    def goal_orientation(self) -> np.ndarray:
+        """The goal orientation: the start pose's tool orientation (as in the paper's code)."""
+        return self._goal_quat.copy()
+
+    def _configure_actuators(self) -> None:
+        m = self.model
+        if self.config.control_mode == "torque":
+            return
+        kp, kv = np.asarray(self.config.position_kp), np.asarray(self.config.position_kv)
+        m.actuator_gear[:, 0] = 1.0
+        m.actuator_gainprm[:, 0] = kp
+        m.actuator_biasprm[:, :3] = np.column_stack([np.zeros(6), -kp, -kv])
+        m.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
+        m.actuator_ctrlrange[:] = self._limits
+        m.actuator_forcelimited[:] = 1
+        m.actuator_forcerange[:] = np.column_stack([-EFFORT_LIMITS, EFFORT_LIMITS])
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        self.scenario = self._scenario_from(options, seed)
+        mujoco.mj_resetData(self.model, self.data)
+        qpos = np.asarray(options.get("qpos", self.config.start_qpos), dtype=float)
+        if self.config.start_noise > 0 and "qpos" not in options:
+            qpos = qpos + self.np_random.uniform(-self.config.start_noise, self.config.start_noise, 6)
+        self.data.qpos[:6] = np.clip(qpos, self._limits[:, 0], self._limits[:, 1])
+        self.data.mocap_pos[self._goal_body] = self.scenario.goal
+        self.data.mocap_pos[self._distraction_body] = self.scenario.distraction
+        if self.config.control_mode == "position":
+            self.data.ctrl[:] = self.data.qpos[:6]
+        mujoco.mj_forward(self.model, self.data)
+        self._steps = 0
+        return self._observation(), self._info()
+
+    def _scenario_from(self, options: dict[str, Any], seed: int | None) -> Scenario:
+        if "scenario" in options:
+            scenario = options["scenario"]
+            return Scenario.from_dict(scenario) if isinstance(scenario, dict) else scenario
+        viewpoint = options.get("viewpoint")
+        if isinstance(viewpoint, str):
+            viewpoint = Viewpoint.parse(viewpoint)
+        sampled = sample_scenario(self.np_random, self.config.sampling, viewpoint=viewpoint, seed=seed)
+        goal = options.get("goal", sampled.goal)
+        distraction = options.get("distraction", sampled.distraction)
+        return Scenario(tuple(goal), tuple(distraction), sampled.viewpoint, seed)
+
+    def step(self, action):
+        if self.scenario is None:
+            raise RuntimeError("call reset() before step()")
+        action = np.asarray(action, dtype=float)
+        if action.shape != (6,):
+            raise ValueError(f"action must have shape (6,), got {action.shape}")
+        self.data.ctrl[:] = np.clip(action, self.action_space.low, self.action_space.high)
+        mujoco.mj_step(self.model, self.data, nstep=self.config.frame_skip)
+        self._steps += 1
+        info = self._info()
+        terminated = bool(self.config.terminate_on_success and info["is_success"])
+        truncated = self._steps >= self.config.max_steps
+        return self._observation(), info["reward"], terminated, truncated, info
+
+    # ------------------------------------------------------------------ helpers
+    def tool_tip(self) -> tuple[np.ndarray, np.ndarray]:
+        return tool_tip_pose(self.model, self.data)
+
+    def _observation(self) -> np.ndarray:
+        tip, quat = self.tool_tip()
+        goal = np.asarray(self.scenario.goal)
+        distraction = np.asarray(self.scenario.distraction)
+        viewpoint = self.scenario.viewpoint
+        projected = viewpoint.project(distraction) - viewpoint.project(tip)
+        return np.concatenate([
+            self.data.qpos[:6],
+            self.data.qvel[:6] * self.config.velocity_scale,
+            tip, quat, goal, distraction, goal - tip, distraction - tip, projected,
+            viewpoint.encoding(),
+        ]).astype(np.float32)
+
+    def _info(self) -> dict[str, Any]:
+        tip, quat = self.tool_tip()
+        terms = reward_terms(tip, quat, np.asarray(self.scenario.goal), self._goal_quat,
+                             np.asarray(self.scenario.distraction), self.scenario.viewpoint, self.config.reward)
+        terms["is_success"] = bool(terms["d_goal"] <= self.config.success_tolerance)
+        terms["is_success_10cm"] = bool(terms["d_goal"] <= self.config.paper_success_tolerance)
+        terms["time"] = self._steps * self.dt
+        return terms
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, 480, 640)
+        self.scenario.viewpoint.apply_to_camera(self.model)
+        mujoco.mj_camlight(self.model, self.data)
+        self._renderer.update_scene(self.data, camera="viewpoint")
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

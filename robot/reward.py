@@ -1,0 +1,52 @@
+"""The viewpoint-aware legibility reward of the paper (Eq. 1):
+
+    r = -a1 * d_goal + a2 * g(d_distract, b1) - a3 * e_rot + a4 * g(z, b2),
+    g(x, y) = -1 if x <= y else 0
+
+d_goal: 3D distance tool tip -> goal; d_distract: tool tip -> distraction measured in the
+viewpoint's projected plane; e_rot: rotation angle between the tool's and the goal orientation;
+z: tool-tip height above the table. Every term is returned by name so the env can put it in
+``info`` (as Gymnasium's MuJoCo envs and MuJoCo Playground do).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from robot.model import rotation_angle
+from robot.viewpoint import Viewpoint
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    goal_weight: float = 6.0  # alpha_1
+    distraction_weight: float = 3.0  # alpha_2
+    rotation_weight: float = 0.5  # alpha_3
+    table_weight: float = 1.0  # alpha_4
+    distraction_radius: float = 0.1  # beta_1, metres in the projected plane
+    table_height: float = 0.0  # beta_2, metres
+
+
+def indicator_penalty(x: float, threshold: float) -> float:
+    """g(x, y) of Eq. 2: -1 when x <= y, else 0."""
+    return -1.0 if x <= threshold else 0.0
+
+
+def reward_terms(tip: np.ndarray, tip_quat: np.ndarray, goal: np.ndarray, goal_quat: np.ndarray,
+                 distraction: np.ndarray, viewpoint: Viewpoint,
+                 config: RewardConfig = RewardConfig()) -> dict[str, float]:
+    d_goal = float(np.linalg.norm(tip - goal))
+    d_distract = float(viewpoint.projected_distance(tip, distraction))
+    e_rot = rotation_angle(tip_quat, goal_quat)
+    height = float(tip[2])
+    terms = {
+        "reward_goal": -config.goal_weight * d_goal,
+        "reward_distraction": config.distraction_weight * indicator_penalty(d_distract, config.distraction_radius),
+        "reward_rotation": -config.rotation_weight * e_rot,
+        "reward_table": config.table_weight * indicator_penalty(height, config.table_height),
+    }
+    terms["reward"] = sum(terms.values())
+    terms.update(d_goal=d_goal, d_distract=d_distract, e_rot=e_rot, tip_height=height)
+    return terms

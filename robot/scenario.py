@@ -1,0 +1,110 @@
+"""The Scenario contract: where the goal and the distraction lie, the observer's viewpoint and
+the seed it was drawn with. Serializable to JSON; everything downstream keys on it."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from robot.viewpoint import Viewpoint, sample_viewpoint
+
+
+@dataclass(frozen=True)
+class ScenarioSampling:
+    """The paper's sampling ranges: each object at its nominal position plus
+    (x_scale * U(-r, r), U(-r, r), 0) metres."""
+
+    goal_nominal: tuple[float, float, float] = (0.5, 0.1, 0.01)
+    distraction_nominal: tuple[float, float, float] = (0.5, -0.1, 0.01)
+    half_range: float = 0.1
+    x_scale: float = 2.5
+    viewpoints: tuple[str, ...] = ("side", "top")
+    # Objects closer than this on the table are resampled (they would overlap).
+    min_separation: float = 0.06
+
+
+@dataclass(frozen=True)
+class Scenario:
+    goal: tuple[float, float, float]
+    distraction: tuple[float, float, float]
+    viewpoint: Viewpoint = field(default_factory=lambda: Viewpoint.preset("side"))
+    seed: int | None = None
+
+    def __post_init__(self) -> None:
+        for label in ("goal", "distraction"):
+            value = tuple(float(v) for v in getattr(self, label))
+            if len(value) != 3 or not all(np.isfinite(value)):
+                raise ValueError(f"scenario {label} must be three finite coordinates in metres, got {value!r}")
+            object.__setattr__(self, label, value)
+
+    def with_viewpoint(self, viewpoint: Viewpoint) -> "Scenario":
+        return Scenario(self.goal, self.distraction, viewpoint, self.seed)
+
+    def mirrored(self) -> "Scenario":
+        """Left/right mirror image (y -> -y): same difficulty, opposite side."""
+        flip = lambda p: (p[0], -p[1], p[2])  # noqa: E731
+        return Scenario(flip(self.goal), flip(self.distraction), self.viewpoint, self.seed)
+
+    def swapped(self) -> "Scenario":
+        """Goal and distraction exchanged."""
+        return Scenario(self.distraction, self.goal, self.viewpoint, self.seed)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "goal": list(self.goal),
+            "distraction": list(self.distraction),
+            "viewpoint": self.viewpoint.to_dict(),
+            "seed": self.seed,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "Scenario":
+        try:
+            return cls(
+                goal=tuple(data["goal"]),
+                distraction=tuple(data["distraction"]),
+                viewpoint=Viewpoint.from_dict(data["viewpoint"]),
+                seed=data.get("seed"),
+            )
+        except KeyError as missing:
+            raise ValueError(f"scenario is missing the field {missing}") from None
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict())
+
+    @classmethod
+    def from_json(cls, text: str) -> "Scenario":
+        return cls.from_dict(json.loads(text))
+
+    @classmethod
+    def sample(cls, seed: int, sampling: ScenarioSampling = ScenarioSampling(),
+               viewpoint: Viewpoint | None = None) -> "Scenario":
+        rng = np.random.default_rng(seed)
+        return sample_scenario(rng, sampling, viewpoint=viewpoint, seed=seed)
+
+    @classmethod
+    def on_the_way(cls, viewpoint: Viewpoint | str = "side", mirror: bool = False) -> "Scenario":
+        """The paper's filmed demo: the distraction lies on the straight path to the goal."""
+        if isinstance(viewpoint, str):
+            viewpoint = Viewpoint.preset(viewpoint)
+        scenario = cls(goal=(0.6, 0.0, 0.01), distraction=(0.4, 0.0, 0.01), viewpoint=viewpoint)
+        return scenario.mirrored() if mirror else scenario
+
+
+def sample_scenario(rng: np.random.Generator, sampling: ScenarioSampling = ScenarioSampling(),
+                    viewpoint: Viewpoint | None = None, seed: int | None = None) -> Scenario:
+    def jitter() -> np.ndarray:
+        r = sampling.half_range
+        return np.array([sampling.x_scale * rng.uniform(-r, r), rng.uniform(-r, r), 0.0])
+
+    while True:
+        goal = np.asarray(sampling.goal_nominal) + jitter()
+        distraction = np.asarray(sampling.distraction_nominal) + jitter()
+        if np.linalg.norm(goal[:2] - distraction[:2]) >= sampling.min_separation:
+            break
+    if viewpoint is None:
+        viewpoint = sample_viewpoint(rng, sampling.viewpoints)
+    return Scenario(tuple(goal), tuple(distraction), viewpoint, seed)

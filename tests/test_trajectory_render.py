@@ -1,0 +1,68 @@
+import csv
+
+import numpy as np
+import pytest
+
+from robot.kinematics import straight_reach
+from robot.render import RenderConfig, probe_clip, render_clip
+from robot.scenario import Scenario
+from robot.trajectory import CSV_COLUMNS, Trajectory
+from robot.viewpoint import Viewpoint
+
+
+@pytest.fixture(scope="module")
+def reach():
+    return straight_reach(Scenario.on_the_way("side"), duration=2.0)
+
+
+def test_straight_reach_reaches_the_goal(reach):
+    assert reach.success
+    assert np.linalg.norm(reach.tip_positions[-1] - reach.scenario.goal) < 1e-3
+
+
+def test_save_load_round_trip_and_csv(tmp_path, reach):
+    path = reach.save(tmp_path / "t")
+    back = Trajectory.load(path)
+    np.testing.assert_array_equal(back.joints, reach.joints)
+    assert back.scenario == reach.scenario and back.planner == "straight"
+    reach.to_csv(tmp_path / "t.csv")
+    rows = list(csv.reader(open(tmp_path / "t.csv")))
+    assert rows[0] == CSV_COLUMNS and len(rows) == len(reach) + 1
+    assert float(rows[-1][CSV_COLUMNS.index("joint3")]) == pytest.approx(reach.joints[-1, 2])
+    (tmp_path / "bad.npz").write_bytes(b"not a zip")
+    (tmp_path / "bad.json").write_text("{}")
+    with pytest.raises(ValueError, match="corrupt"):
+        Trajectory.load(tmp_path / "bad")
+    with pytest.raises(FileNotFoundError):
+        Trajectory.load(tmp_path / "missing")
+
+
+def test_trajectory_validates_shapes():
+    with pytest.raises(ValueError, match="joints"):
+        Trajectory(np.arange(3.0), np.zeros((3, 5)), np.zeros((3, 3)), np.zeros((3, 4)),
+                   Scenario.on_the_way(), "x", False)
+
+
+@pytest.mark.parametrize("suffix", [".mp4", ".webm"])
+def test_clip_has_the_motions_duration(tmp_path, reach, suffix):
+    info = render_clip(reach, Viewpoint.preset("top"), tmp_path / f"clip{suffix}", RenderConfig(320, 240, 30))
+    probe = probe_clip(info.path)
+    assert probe["frames"] == info.frames == 60
+    assert (probe["width"], probe["height"]) == (320, 240)
+    assert probe["duration"] == pytest.approx(reach.duration, abs=1 / 30)
+    assert not list(tmp_path.glob(".render-*")), "no temporary file may be left behind"
+
+
+def test_clip_objects_look_alike_but_for_colour(tmp_path, reach):
+    from robot.render import ClipRenderer
+
+    r = ClipRenderer(RenderConfig(320, 240))
+    r.prepare(reach, Viewpoint.preset("top"), {"goal": "orange", "distraction": "blue"})
+    g, d = r.model.geom("goal_object"), r.model.geom("distraction_object")
+    assert g.type == d.type and np.allclose(g.size, d.size)
+    assert not np.allclose(g.rgba, d.rgba)
+    with pytest.raises(ValueError):
+        r.prepare(reach, Viewpoint.preset("top"), {"goal": "red", "distraction": "blue"})
+    with pytest.raises(ValueError, match=".mp4"):
+        r.render_clip(reach, Viewpoint.preset("top"), tmp_path / "clip.avi")
+    r.close()
