@@ -22,6 +22,10 @@ class ScenarioSampling:
     half_range: float = 0.1
     x_scale: float = 2.5
     viewpoints: tuple[str, ...] = ("side", "top")
+    # Chance that a sampled scene is mirrored left/right (y -> -y). The paper's code always put
+    # the goal on the +y side; the study mirrors its scenarios so that "the goal is always on
+    # the left" is no strategy, so the planners must see both sides in training. 0 = paper.
+    mirror_probability: float = 0.5
     # Objects closer than this on the table are resampled (they would overlap).
     min_separation: float = 0.06
 
@@ -107,4 +111,7 @@ def sample_scenario(rng: np.random.Generator, sampling: ScenarioSampling = Scena
             break
     if viewpoint is None:
         viewpoint = sample_viewpoint(rng, sampling.viewpoints)
-    return Scenario(tuple(goal), tuple(distraction), viewpoint, seed)
+    scenario = Scenario(tuple(goal), tuple(distraction), viewpoint, seed)
+    if rng.uniform() < sampling.mirror_probability:
+        scenario = scenario.mirrored()
+    return scenario

@@ -46,13 +46,21 @@ def test_reset_is_seeded_and_options_fix_the_scenario():
 
 
 def test_sampling_stays_in_the_papers_ranges():
-    env = LegibleReachEnv()
+    from robot.scenario import ScenarioSampling
+
+    env = LegibleReachEnv(sampling=ScenarioSampling(mirror_probability=0.0))
     for seed in range(200):
         env.reset(seed=seed)
         g, d = np.array(env.scenario.goal), np.array(env.scenario.distraction)
         assert 0.25 <= g[0] <= 0.75 and 0.0 <= g[1] <= 0.2 and g[2] == 0.01
         assert 0.25 <= d[0] <= 0.75 and -0.2 <= d[1] <= 0.0
         assert env.scenario.viewpoint.name in ("side", "top")
+    mirrored = LegibleReachEnv()
+    sides = set()
+    for seed in range(50):
+        mirrored.reset(seed=seed)
+        sides.add(np.sign(mirrored.scenario.goal[1]))
+    assert sides == {-1.0, 1.0}
 
 
 def test_reward_matches_equation_1():
