@@ -1,0 +1,124 @@
+"""``legible serve`` (the study web app) and ``legible clips build`` (its clip catalogue)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+console = Console()
+
+STUDY_OPTION = typer.Option(None, "--study", help="study file (TOML or JSON); default: the paper's 8-clip study")
+DATA_OPTION = typer.Option(Path("data"), "--data-dir", help="where the database (SQLite), the clips and the token live")
+
+
+def _definition(study: Path | None, repetitions: int | None = None):
+    from study.definition import StudyDefinitionError, load_study
+
+    try:
+        definition = load_study(study)
+    except StudyDefinitionError as err:
+        raise typer.BadParameter(str(err), param_hint="--study") from None
+    if repetitions is not None:
+        if not 1 <= repetitions <= 50:
+            raise typer.BadParameter("must lie in [1, 50]", param_hint="--repetitions")
+        definition = replace(definition, repetitions=repetitions)
+    return definition
+
+
+def build_with_progress(engine, definition, clips_dir: Path, force: bool = False, planners: dict | None = None):
+    """Render the study's missing clips with a progress bar; report planners that do not load."""
+    from study.catalogue import build_catalogue
+
+    with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=console, transient=False) as progress:
+        task = progress.add_task("checking the clip catalogue", total=None)
+
+        def on_progress(done: int, total: int, text: str) -> None:
+            progress.update(task, completed=done, total=total, description=f"rendering {text}")
+
+        def on_missing(err) -> None:
+            progress.console.print(f"[yellow]skipping planner {err.planner}[/]: it does not load ({err.reason}).\n"
+                                   f"  To produce it: {err.hint}")
+
+        report = build_catalogue(engine, definition, clips_dir, planners=planners, force=force,
+                                 on_progress=on_progress, on_missing=on_missing)
+        progress.update(task, description="clip catalogue ready", completed=len(report.built),
+                        total=max(len(report.built), 1))
+    console.print(f"clips: {len(report.built)} rendered, {len(report.reused)} reused, under {clips_dir}")
+    return report
+
+
+def register(app: typer.Typer) -> None:
+    clips = typer.Typer(help="The study's clip catalogue.", no_args_is_help=True)
+    app.add_typer(clips, name="clips")
+
+    @clips.command("build")
+    def clips_build(
+        study: Path = STUDY_OPTION, data_dir: Path = DATA_OPTION,
+        repetitions: int = typer.Option(None, help="clips per condition (scenario variants rotate); default: the study file's"),
+        force: bool = typer.Option(False, help="render every clip again (old clips stay for old participants)"),
+    ) -> None:
+        """Render the study's clip set (default: Expert, BC, SAC, RL-Mix x side, top) under opaque ids."""
+        from study.db import database_url, describe_url, make_engine
+
+        definition = _definition(study, repetitions)
+        engine = make_engine(data_dir=data_dir)
+        report = build_with_progress(engine, definition, data_dir / "clips", force=force)
+        console.print(f"study {definition.slug!r} in {describe_url(database_url(data_dir))}")
+        if report.missing:
+            console.print(f"[red]{len(report.missing)} planner(s) missing:[/] " + ", ".join(report.missing))
+            raise typer.Exit(1)
+
+    @app.command("serve")
+    def serve(
+        host: str = typer.Option("127.0.0.1", help="interface to listen on (0.0.0.0: every interface)"),
+        port: int = typer.Option(8000, min=1, max=65535),
+        study: Path = STUDY_OPTION, data_dir: Path = DATA_OPTION,
+        strict: bool = typer.Option(False, help="refuse to start while any planner's clips are missing"),
+        build: bool = typer.Option(True, help="render missing clips before serving"),
+    ) -> None:
+        """Serve the human study: participant pages, researcher dashboard, export.
+
+        On first start it renders the study's clips from the shipped planners; later starts reuse them.
+        """
+        import uvicorn
+
+        from app.api import Settings, create_app
+        from study.db import database_url, describe_url, make_engine
+
+        definition = _definition(study)
+        settings = Settings(data_dir=data_dir, default_study=definition.slug)
+        engine = make_engine(data_dir=data_dir)
+        console.print(f"database: {describe_url(database_url(data_dir))}")
+        report = None
+        if build:
+            report = build_with_progress(engine, definition, settings.clips_dir)
+        from sqlmodel import Session
+
+        from study.catalogue import ensure_study
+        from study.service import active_clips
+
+        with Session(engine) as session:
+            built = active_clips(session, ensure_study(session, definition))
+        main_planners = {c.planner for c in built if c.role == "main"}
+        absent = [p for p in definition.planners if p not in main_planners]
+        if absent:
+            from study.catalogue import PLANNER_HINTS
+
+            console.print(f"[yellow]no clips for planner(s) {', '.join(absent)}[/]; participants get the other "
+                          "conditions only. " + " ".join(f"{p}: {PLANNER_HINTS.get(p, '')}." for p in absent))
+            if strict or not main_planners:
+                console.print("[red]not serving:[/] " + ("--strict is set" if main_planners else "no study clip could be built"))
+                raise typer.Exit(1)
+        app_ = create_app(settings, engine)
+        base = f"http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{port}"
+        if settings.token_generated:
+            console.print(f"[bold]generated the researcher token[/] and stored it in {data_dir / 'token'}")
+        console.print(f"participants: [bold]{base}/study/{definition.slug}[/]  (Prolific: append "
+                      "?PROLIFIC_PID={{%PROLIFIC_PID%}}&STUDY_ID={{%STUDY_ID%}}&SESSION_ID={{%SESSION_ID%}})")
+        console.print(f"researcher:   [bold]{base}/researcher?token={settings.token}[/]")
+        uvicorn.run(app_, host=host, port=port, log_level="warning")

@@ -1,0 +1,114 @@
+// Researcher dashboard: Fig. 7 (grouped bars, 95% CI error bars), the table beside it, progress.
+"use strict";
+
+const token = new URLSearchParams(location.search).get("token") || "";
+const $ = (id) => document.getElementById(id);
+const COLORS = ["#3b6ea8", "#e39a36", "#5a9e5a", "#9a5aa6", "#888"];
+const fmt = (x, d = 3) => (x === null || x === undefined ? "–" : Number(x).toFixed(d));
+
+async function api(path) {
+  const response = await fetch(path, { headers: { Authorization: `Bearer ${token}` } });
+  const data = await response.json().catch(() => ({}));
+  if (!response.ok) throw new Error(data.detail || `request failed (${response.status})`);
+  return data;
+}
+
+function cell(row, text) { const td = document.createElement("td"); td.textContent = text; row.appendChild(td); }
+
+function drawChart(result) {
+  const svg = $("chart");
+  const W = +svg.getAttribute("width"), H = +svg.getAttribute("height");
+  const m = { l: 48, r: 10, t: 16, b: 48 };
+  const ns = "http://www.w3.org/2000/svg";
+  svg.replaceChildren();
+  const el = (tag, attrs, text) => {
+    const e = document.createElementNS(ns, tag);
+    for (const [k, v] of Object.entries(attrs)) e.setAttribute(k, v);
+    if (text !== undefined) e.textContent = text;
+    svg.appendChild(e);
+    return e;
+  };
+  const y = (v) => m.t + (H - m.t - m.b) * (1 - Math.max(0, Math.min(1, v)));
+  for (let v = 0; v <= 1.0001; v += 0.2) {
+    el("line", { x1: m.l, x2: W - m.r, y1: y(v), y2: y(v), stroke: "#ddd" });
+    el("text", { x: m.l - 6, y: y(v) + 4, "text-anchor": "end", "font-size": 11 }, v.toFixed(1));
+  }
+  el("text", { x: 12, y: m.t + (H - m.t - m.b) / 2, transform: `rotate(-90 12 ${m.t + (H - m.t - m.b) / 2})`,
+               "text-anchor": "middle", "font-size": 12 }, "score");
+  const groups = result.planners, views = result.viewpoints;
+  const gw = (W - m.l - m.r) / groups.length, bw = (gw * 0.7) / views.length;
+  groups.forEach((planner, gi) => {
+    el("text", { x: m.l + gw * (gi + 0.5), y: H - m.b + 16, "text-anchor": "middle", "font-size": 12 }, planner);
+    views.forEach((view, vi) => {
+      const c = result.conditions.find((d) => d.planner === planner && d.viewpoint === view);
+      const x = m.l + gw * gi + gw * 0.15 + bw * vi;
+      if (c && c.mean !== null) {
+        el("rect", { x, y: y(c.mean), width: bw - 2, height: y(0) - y(c.mean), fill: COLORS[vi % COLORS.length],
+                     "data-planner": planner, "data-viewpoint": view });
+        if (c.ci_low !== null) {
+          const cx = x + (bw - 2) / 2;
+          el("line", { x1: cx, x2: cx, y1: y(c.ci_low), y2: y(c.ci_high), stroke: "#000" });
+          el("line", { x1: cx - 4, x2: cx + 4, y1: y(c.ci_low), y2: y(c.ci_low), stroke: "#000" });
+          el("line", { x1: cx - 4, x2: cx + 4, y1: y(c.ci_high), y2: y(c.ci_high), stroke: "#000" });
+        }
+      }
+    });
+  });
+  views.forEach((view, vi) => {
+    el("rect", { x: m.l + vi * 90, y: H - 18, width: 12, height: 12, fill: COLORS[vi % COLORS.length] });
+    el("text", { x: m.l + vi * 90 + 16, y: H - 8, "font-size": 12 }, `${view} view`);
+  });
+}
+
+function fillTables(result) {
+  const body = $("conditions").querySelector("tbody");
+  body.replaceChildren();
+  for (const c of result.conditions) {
+    const row = document.createElement("tr");
+    cell(row, c.planner); cell(row, c.viewpoint); cell(row, c.n); cell(row, fmt(c.mean)); cell(row, fmt(c.sd));
+    cell(row, c.ci_low === null ? "–" : `[${fmt(c.ci_low)}, ${fmt(c.ci_high)}]`);
+    cell(row, c.accuracy === null ? "–" : `${Math.round(100 * c.accuracy)}%`);
+    body.appendChild(row);
+  }
+  const p = result.progress;
+  $("progress").textContent = `${p.participants} participants, ${p.consented} consented, ${p.completed} completed; ` +
+    `${p.trials_answered} of ${p.trials_total} trials answered; ${p.excluded} excluded (attention check).`;
+  const people = $("participants").querySelector("tbody");
+  people.replaceChildren();
+  for (const person of result.participants) {
+    const row = document.createElement("tr");
+    cell(row, person.participant_id.slice(0, 8)); cell(row, person.prolific_pid || "–"); cell(row, person.sequence);
+    cell(row, `${person.answered}/${person.total}`); cell(row, fmt(person.mean_score));
+    cell(row, person.attention_passed === null ? "–" : person.attention_passed ? "passed" : "failed");
+    cell(row, person.completed ? "yes" : "no");
+    people.appendChild(row);
+  }
+  const missing = result.missing_planners;
+  $("missing").hidden = missing.length === 0;
+  $("missing").textContent = missing.length
+    ? "No clips yet for: " + missing.map((m) => `${m.planner} (${m.hint})`).join("; ") + ". Then restart `legible serve`."
+    : "";
+}
+
+async function load() {
+  const slug = $("study").value;
+  if (!slug) return;
+  const q = `?token=${encodeURIComponent(token)}`;
+  $("csv").href = `/api/researcher/studies/${slug}/export.csv${q}`;
+  $("json").href = `/api/researcher/studies/${slug}/export.json${q}`;
+  const result = await api(`/api/researcher/studies/${slug}/results`);
+  drawChart(result);
+  fillTables(result);
+}
+
+async function init() {
+  const studies = await api("/api/researcher/studies");
+  for (const s of studies) $("study").appendChild(new Option(`${s.title} (${s.slug})`, s.slug));
+  $("study").onchange = () => load().catch(fail);
+  $("refresh").onclick = () => load().catch(fail);
+  await load();
+  setInterval(() => load().catch(fail), 10000);
+}
+
+function fail(err) { $("error").textContent = err.message; $("error").hidden = false; }
+init().catch(fail);

@@ -1,0 +1,261 @@
+"""A study, as the researcher writes it: a small TOML (or JSON) file.
+
+The file names the conditions (planner x viewpoint), the scenarios the clips are filmed on,
+how often each condition repeats, the ordering scheme, the texts (consent, instructions, end),
+a practice clip, an attention-check clip, an optional post-questionnaire and the completion URL.
+``study/default_study.toml`` is the paper's 8-clip study; ``load_study`` reads any other file.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import tomllib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+DEFAULT_STUDY_PATH = Path(__file__).with_name("default_study.toml")
+ORDERINGS = ("latin_square", "shuffle", "fixed")
+KNOWN_PLANNERS = ("expert", "bc", "sac", "rlmix", "straight")
+CLIP_FORMATS = ("mp4", "webm")
+SLUG_PATTERN = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
+
+
+class StudyDefinitionError(ValueError):
+    """The study file is malformed; the message says which field and what is allowed."""
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """One filmed scene: goal and distraction on the table (metres), optionally mirrored
+    left/right (y -> -y) and/or with goal and distraction exchanged."""
+
+    goal: tuple[float, float, float]
+    distraction: tuple[float, float, float]
+    mirror: bool = False
+    swap: bool = False
+    name: str = ""
+
+    def scenario(self, viewpoint: str):
+        from robot.scenario import Scenario
+        from robot.viewpoint import Viewpoint
+
+        scenario = Scenario(self.goal, self.distraction, Viewpoint.parse(viewpoint))
+        if self.mirror:
+            scenario = scenario.mirrored()
+        if self.swap:
+            scenario = scenario.swapped()
+        return scenario
+
+
+@dataclass(frozen=True)
+class ExtraClip:
+    """The practice clip or the attention check: a planner, a viewpoint, a scene."""
+
+    planner: str
+    viewpoint: str
+    scenario: ScenarioSpec
+    position: int | None = None  # attention check: index among the study trials (None: middle)
+
+
+@dataclass(frozen=True)
+class Question:
+    id: str
+    label: str
+    options: tuple[str, ...]
+    required: bool = False
+
+
+@dataclass(frozen=True)
+class RenderSpec:
+    width: int = 640
+    height: int = 480
+    fps: int = 30
+    format: str = "mp4"
+
+
+@dataclass(frozen=True)
+class StudyDefinition:
+    slug: str
+    title: str
+    planners: tuple[str, ...]
+    viewpoints: tuple[str, ...]
+    scenarios: tuple[ScenarioSpec, ...]
+    repetitions: int = 1
+    ordering: str = "latin_square"
+    seed: int = 0
+    consent: str = ""
+    instructions: str = ""
+    end_text: str = ""
+    completion_url: str = ""
+    completion_code: str = ""
+    exclude_failed_attention: bool = True
+    practice: ExtraClip | None = None
+    attention: ExtraClip | None = None
+    questionnaire: tuple[Question, ...] = ()
+    render: RenderSpec = field(default_factory=RenderSpec)
+
+    @property
+    def conditions(self) -> list[tuple[str, str]]:
+        return [(p, v) for p in self.planners for v in self.viewpoints]
+
+    def main_clips(self) -> list[tuple[str, str, int, int]]:
+        """(planner, viewpoint, repetition, scenario index) of every study clip. Scenario
+        variants rotate with planner, viewpoint and repetition, so each viewpoint sees every
+        variant and no planner is filmed on one variant only."""
+        out = []
+        n = len(self.scenarios)
+        for pi, planner in enumerate(self.planners):
+            for vi, viewpoint in enumerate(self.viewpoints):
+                for rep in range(self.repetitions):
+                    out.append((planner, viewpoint, rep, (pi + vi + rep) % n))
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        return json.loads(json.dumps(asdict(self)))
+
+    def public(self) -> dict[str, Any]:
+        """What a participant's browser may see: texts and questions, never the design."""
+        return {
+            "slug": self.slug, "title": self.title, "consent": self.consent,
+            "instructions": self.instructions, "end_text": self.end_text,
+            "questionnaire": [asdict(q) for q in self.questionnaire],
+        }
+
+
+# ---------------------------------------------------------------------- parsing
+def _require(data: dict, key: str, where: str):
+    if key not in data:
+        raise StudyDefinitionError(f"{where}: missing required field {key!r}")
+    return data[key]
+
+
+def _point(value: Any, where: str) -> tuple[float, float, float]:
+    try:
+        point = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        point = ()
+    if len(point) != 3 or not all(abs(v) < 10 for v in point):
+        raise StudyDefinitionError(f"{where} must be three coordinates in metres, like [0.6, 0.05, 0.01]; got {value!r}")
+    return point  # type: ignore[return-value]
+
+
+def _scenario(data: dict, where: str) -> ScenarioSpec:
+    if not isinstance(data, dict):
+        raise StudyDefinitionError(f"{where} must be a table with goal and distraction")
+    unknown = set(data) - {"goal", "distraction", "mirror", "swap", "name"}
+    if unknown:
+        raise StudyDefinitionError(f"{where}: unknown fields {sorted(unknown)}; allowed: goal, distraction, mirror, swap, name")
+    return ScenarioSpec(_point(_require(data, "goal", where), f"{where}.goal"),
+                        _point(_require(data, "distraction", where), f"{where}.distraction"),
+                        bool(data.get("mirror", False)), bool(data.get("swap", False)), str(data.get("name", "")))
+
+
+def _viewpoint(value: Any, where: str) -> str:
+    from robot.viewpoint import Viewpoint
+
+    try:
+        Viewpoint.parse(str(value))
+    except ValueError as err:
+        raise StudyDefinitionError(f"{where}: {err}") from None
+    return str(value)
+
+
+def _planner(value: Any, where: str) -> str:
+    if value not in KNOWN_PLANNERS:
+        raise StudyDefinitionError(f"{where}: unknown planner {value!r}; choose from {', '.join(KNOWN_PLANNERS)}")
+    return value
+
+
+def _extra(data: dict | None, where: str) -> ExtraClip | None:
+    if not data:
+        return None
+    position = data.get("position")
+    if position is not None and (not isinstance(position, int) or position < 0):
+        raise StudyDefinitionError(f"{where}.position must be a non-negative integer (index among the study trials)")
+    return ExtraClip(_planner(data.get("planner", "straight"), f"{where}.planner"),
+                     _viewpoint(data.get("viewpoint", "side"), f"{where}.viewpoint"),
+                     _scenario(_require(data, "scenario", where), f"{where}.scenario"), position)
+
+
+def parse_study(data: dict[str, Any]) -> StudyDefinition:
+    study = data.get("study")
+    if not isinstance(study, dict):
+        raise StudyDefinitionError("the study file needs a [study] table")
+    slug = str(_require(study, "slug", "[study]"))
+    if not SLUG_PATTERN.match(slug):
+        raise StudyDefinitionError(f"[study].slug {slug!r} must be lower-case letters, digits, '-' or '_' (at most 64)")
+    design = data.get("design") or {}
+    planners = tuple(_planner(p, "[design].planners") for p in design.get("planners", ["expert", "bc", "sac", "rlmix"]))
+    viewpoints = tuple(_viewpoint(v, "[design].viewpoints") for v in design.get("viewpoints", ["side", "top"]))
+    if not planners or not viewpoints:
+        raise StudyDefinitionError("[design] needs at least one planner and one viewpoint")
+    if len(set(planners)) != len(planners) or len(set(viewpoints)) != len(viewpoints):
+        raise StudyDefinitionError("[design].planners and [design].viewpoints must not repeat an entry")
+    scenarios = tuple(_scenario(s, f"[[design.scenarios]] #{i + 1}") for i, s in enumerate(design.get("scenarios", [])))
+    if not scenarios:
+        raise StudyDefinitionError("[design] needs at least one [[design.scenarios]] entry")
+    repetitions = design.get("repetitions", 1)
+    if not isinstance(repetitions, int) or not 1 <= repetitions <= 50:
+        raise StudyDefinitionError("[design].repetitions must be an integer in [1, 50]")
+    ordering = design.get("ordering", "latin_square")
+    if ordering not in ORDERINGS:
+        raise StudyDefinitionError(f"[design].ordering {ordering!r} is not one of {', '.join(ORDERINGS)}")
+    text = data.get("text") or {}
+    render = data.get("render") or {}
+    spec = RenderSpec(int(render.get("width", 640)), int(render.get("height", 480)), int(render.get("fps", 30)),
+                      str(render.get("format", "mp4")))
+    if spec.format not in CLIP_FORMATS:
+        raise StudyDefinitionError(f"[render].format must be one of {', '.join(CLIP_FORMATS)}")
+    questions = []
+    for i, q in enumerate(data.get("questionnaire", [])):
+        where = f"[[questionnaire]] #{i + 1}"
+        options = tuple(str(o) for o in _require(q, "options", where))
+        if not options:
+            raise StudyDefinitionError(f"{where}.options must list at least one answer")
+        questions.append(Question(str(_require(q, "id", where)), str(_require(q, "label", where)), options,
+                                  bool(q.get("required", False))))
+    if len({q.id for q in questions}) != len(questions):
+        raise StudyDefinitionError("[[questionnaire]] ids must be unique")
+    url = str(study.get("completion_url", ""))
+    if url and not url.startswith(("https://", "http://")):
+        raise StudyDefinitionError("[study].completion_url must be an http(s) URL (use {code} for the completion code)")
+    return StudyDefinition(
+        slug=slug, title=str(study.get("title", slug)), planners=planners, viewpoints=viewpoints,
+        scenarios=scenarios, repetitions=repetitions, ordering=ordering, seed=int(design.get("seed", 0)),
+        consent=str(text.get("consent", "")), instructions=str(text.get("instructions", "")),
+        end_text=str(text.get("end", "")), completion_url=url, completion_code=str(study.get("completion_code", "")),
+        exclude_failed_attention=bool(study.get("exclude_failed_attention", True)),
+        practice=_extra(data.get("practice"), "[practice]"), attention=_extra(data.get("attention"), "[attention]"),
+        questionnaire=tuple(questions), render=spec,
+    )
+
+
+def load_study(path: str | Path | None = None) -> StudyDefinition:
+    """Read a study file (.toml or .json); without a path, the shipped paper study."""
+    path = Path(path) if path else DEFAULT_STUDY_PATH
+    if not path.exists():
+        raise StudyDefinitionError(f"study file {path} does not exist")
+    try:
+        data = json.loads(path.read_text()) if path.suffix == ".json" else tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as err:
+        raise StudyDefinitionError(f"study file {path} is not valid {path.suffix[1:].upper()}: {err}") from None
+    return parse_study(data)
+
+
+def study_from_dict(data: dict[str, Any]) -> StudyDefinition:
+    """Inverse of ``StudyDefinition.to_dict`` (the copy stored in the database)."""
+    def scen(d):
+        return ScenarioSpec(tuple(d["goal"]), tuple(d["distraction"]), d["mirror"], d["swap"], d["name"])
+
+    def extra(d):
+        return None if d is None else ExtraClip(d["planner"], d["viewpoint"], scen(d["scenario"]), d["position"])
+
+    d = dict(data)
+    d["planners"], d["viewpoints"] = tuple(d["planners"]), tuple(d["viewpoints"])
+    d["scenarios"] = tuple(scen(s) for s in d["scenarios"])
+    d["practice"], d["attention"] = extra(d["practice"]), extra(d["attention"])
+    d["questionnaire"] = tuple(Question(q["id"], q["label"], tuple(q["options"]), q["required"]) for q in d["questionnaire"])
+    d["render"] = RenderSpec(**d["render"])
+    return StudyDefinition(**d)

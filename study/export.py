@@ -1,0 +1,96 @@
+"""Export: a tidy CSV (one row per trial) and JSON, both from the database.
+
+The CSV is safe to open in a spreadsheet: a text cell that begins with ``=``, ``+``, ``-``,
+``@``, a tab or a carriage return is prefixed with ``'`` so it is never run as a formula
+(OWASP's advice on CSV injection); numbers are written as numbers and left intact.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import re
+from datetime import timezone
+from typing import Any
+
+from sqlmodel import Session
+
+from study.models import Study
+from study.results import _joined
+
+COLUMNS = [
+    "study", "participant_id", "prolific_pid", "prolific_study_id", "prolific_session_id", "participant_sequence",
+    "trial_id", "order_position", "role", "clip_id", "planner", "viewpoint", "scenario", "goal", "distraction",
+    "goal_color", "paused", "t_pause", "t_video", "guess", "correct", "score", "reaction_time_ms",
+    "served_at", "answered_at", "consented_at", "completed_at",
+]
+FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+_NUMBER = re.compile(r"^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
+
+
+def _iso(value) -> str | None:
+    """ISO 8601 in UTC (SQLite hands back naive datetimes; they were stored as UTC)."""
+    if value is None:
+        return None
+    if value.tzinfo is None:
+        value = value.replace(tzinfo=timezone.utc)
+    return value.astimezone(timezone.utc).isoformat()
+
+
+def trial_rows(session: Session, study: Study) -> list[dict[str, Any]]:
+    out = []
+    for trial, clip, person in _joined(session, study):
+        scenario = json.loads(clip.scenario_json) if clip.scenario_json else {}
+        out.append({
+            "study": study.slug, "participant_id": person.id, "prolific_pid": person.prolific_pid,
+            "prolific_study_id": person.prolific_study_id, "prolific_session_id": person.prolific_session_id,
+            "participant_sequence": person.sequence, "trial_id": trial.id, "order_position": trial.position,
+            "role": trial.role, "clip_id": clip.id, "planner": clip.planner, "viewpoint": clip.viewpoint,
+            "scenario": clip.scenario_name,
+            "goal": " ".join(f"{v:g}" for v in scenario.get("goal", [])),
+            "distraction": " ".join(f"{v:g}" for v in scenario.get("distraction", [])),
+            "goal_color": clip.goal_color, "paused": trial.paused, "t_pause": trial.t_pause,
+            "t_video": trial.t_video, "guess": trial.guess, "correct": trial.correct, "score": trial.score,
+            "reaction_time_ms": trial.reaction_time_ms, "served_at": _iso(trial.served_at),
+            "answered_at": _iso(trial.answered_at), "consented_at": _iso(person.consented_at),
+            "completed_at": _iso(person.completed_at),
+        })
+    return out
+
+
+def safe_cell(value: Any) -> Any:
+    """A CSV cell that a spreadsheet shows as text, never evaluates."""
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return int(value)
+    if isinstance(value, (int, float)):
+        return value
+    text = str(value)
+    if text.startswith(FORMULA_START) and not _NUMBER.match(text):
+        return "'" + text
+    return text
+
+
+def to_csv(rows: list[dict[str, Any]]) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\r\n")
+    writer.writerow(COLUMNS)
+    for row in rows:
+        writer.writerow([safe_cell(row[c]) for c in COLUMNS])
+    return buffer.getvalue()
+
+
+def to_json(session: Session, study: Study) -> dict[str, Any]:
+    from study.results import results
+
+    participants = {}
+    from sqlmodel import select
+
+    from study.models import Participant
+
+    for person in session.exec(select(Participant).where(Participant.study_id == study.id)):
+        participants[person.id] = json.loads(person.questionnaire_json) if person.questionnaire_json else None
+    return {"study": study.slug, "definition": json.loads(study.definition_json), "trials": trial_rows(session, study),
+            "questionnaire": participants, "results": results(session, study)}

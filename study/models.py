@@ -1,0 +1,104 @@
+"""The study's tables (SQLModel). Several studies share one database.
+
+The truth about a clip (planner, viewpoint, scenario, which colour is the goal) lives only
+here; participants see a clip through its opaque random id.
+"""
+
+from __future__ import annotations
+
+import secrets
+from datetime import datetime, timezone
+from typing import Optional
+
+from sqlalchemy import Column, Text, UniqueConstraint
+from sqlmodel import Field, SQLModel
+
+
+def utcnow() -> datetime:
+    return datetime.now(timezone.utc)
+
+
+def opaque_id(nbytes: int = 12) -> str:
+    """A random URL-safe id that says nothing about what it names."""
+    return secrets.token_urlsafe(nbytes)
+
+
+class Study(SQLModel, table=True):
+    __tablename__ = "study"
+    id: Optional[int] = Field(default=None, primary_key=True)
+    slug: str = Field(index=True, unique=True, max_length=64)
+    title: str = ""
+    definition_json: str = Field(sa_column=Column(Text, nullable=False))
+    created_at: datetime = Field(default_factory=utcnow)
+
+
+class Clip(SQLModel, table=True):
+    __tablename__ = "clip"
+    id: str = Field(default_factory=opaque_id, primary_key=True, max_length=32)
+    study_id: int = Field(foreign_key="study.id", index=True)
+    role: str = Field(max_length=16)  # main, practice, attention
+    planner: str = Field(max_length=32)
+    viewpoint: str = Field(max_length=64)
+    repetition: int = 0
+    scenario_index: int = -1
+    scenario_name: str = ""
+    scenario_json: str = Field(sa_column=Column(Text, nullable=False))
+    goal_color: str = Field(max_length=16)
+    distraction_color: str = Field(max_length=16)
+    duration: float
+    frames: int
+    fps: int
+    width: int
+    height: int
+    filename: str = Field(max_length=64)
+    media_type: str = Field(default="video/mp4", max_length=32)
+    planner_success: bool = False
+    active: bool = True
+    created_at: datetime = Field(default_factory=utcnow)
+
+    @property
+    def condition(self) -> str:
+        return f"{self.planner}/{self.viewpoint}"
+
+    @property
+    def choices(self) -> list[str]:
+        """The object colours a participant chooses from, in a fixed (alphabetical) order."""
+        return sorted([self.goal_color, self.distraction_color])
+
+
+class Participant(SQLModel, table=True):
+    __tablename__ = "participant"
+    __table_args__ = (UniqueConstraint("study_id", "prolific_pid", name="uq_participant_prolific"),)
+    id: str = Field(default_factory=lambda: opaque_id(16), primary_key=True, max_length=32)
+    study_id: int = Field(foreign_key="study.id", index=True)
+    sequence: int = 0  # order index: which Latin-square row / shuffle seed
+    prolific_pid: Optional[str] = Field(default=None, max_length=64)
+    prolific_study_id: Optional[str] = Field(default=None, max_length=64)
+    prolific_session_id: Optional[str] = Field(default=None, max_length=64)
+    order_json: str = Field(sa_column=Column(Text, nullable=False))  # clip ids in presentation order
+    user_agent: str = Field(default="", max_length=512)
+    created_at: datetime = Field(default_factory=utcnow)
+    consented_at: Optional[datetime] = None
+    questionnaire_json: Optional[str] = Field(default=None, sa_column=Column(Text, nullable=True))
+    completed_at: Optional[datetime] = None
+    completion_code: str = Field(default_factory=lambda: secrets.token_hex(4).upper(), max_length=64)
+
+
+class Trial(SQLModel, table=True):
+    __tablename__ = "trial"
+    __table_args__ = (UniqueConstraint("participant_id", "position", name="uq_trial_position"),)
+    id: str = Field(default_factory=opaque_id, primary_key=True, max_length=32)
+    participant_id: str = Field(foreign_key="participant.id", index=True, max_length=32)
+    position: int
+    role: str = Field(max_length=16)
+    clip_id: str = Field(foreign_key="clip.id", max_length=32)
+    served_at: Optional[datetime] = None
+    answered_at: Optional[datetime] = None
+    paused: Optional[bool] = None
+    t_pause: Optional[float] = None
+    t_pause_reported: Optional[float] = None
+    t_video: Optional[float] = None
+    guess: Optional[str] = Field(default=None, max_length=16)
+    correct: Optional[bool] = None
+    score: Optional[float] = None
+    reaction_time_ms: Optional[float] = None

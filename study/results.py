@@ -1,0 +1,77 @@
+"""What the researcher sees: per-condition aggregates (the paper's Fig. 7), per-participant
+summaries and progress. Practice trials are never counted; participants who missed the
+attention check are left out of the aggregates when the study says so."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from sqlmodel import Session, select
+
+from study.catalogue import PLANNER_HINTS
+from study.models import Clip, Participant, Study, Trial
+from study.scoring import summarize
+
+
+def _iso(value):
+    from study.export import _iso as iso
+
+    return iso(value)
+from study.service import active_clips, definition_of
+
+
+def _joined(session: Session, study: Study):
+    return list(session.exec(
+        select(Trial, Clip, Participant).join(Clip, Clip.id == Trial.clip_id)
+        .join(Participant, Participant.id == Trial.participant_id)
+        .where(Participant.study_id == study.id)
+        .order_by(Participant.created_at, Participant.id, Trial.position)))
+
+
+def results(session: Session, study: Study) -> dict[str, Any]:
+    definition = definition_of(study)
+    rows = _joined(session, study)
+    participants: dict[str, dict[str, Any]] = {}
+    for trial, clip, person in rows:
+        p = participants.setdefault(person.id, {
+            "participant_id": person.id, "prolific_pid": person.prolific_pid, "sequence": person.sequence,
+            "created_at": _iso(person.created_at), "consented": person.consented_at is not None,
+            "completed": person.completed_at is not None, "answered": 0, "total": 0, "scores": [],
+            "attention_passed": None})
+        p["total"] += 1
+        if trial.answered_at is None:
+            continue
+        p["answered"] += 1
+        if trial.role == "attention":
+            p["attention_passed"] = bool(trial.correct)
+        elif trial.role == "main":
+            p["scores"].append(trial.score)
+    excluded = {pid for pid, p in participants.items()
+                if definition.exclude_failed_attention and p["attention_passed"] is False}
+    conditions = []
+    for planner in definition.planners:
+        for viewpoint in definition.viewpoints:
+            scores = [t.score for t, c, person in rows if t.role == "main" and t.answered_at is not None
+                      and c.planner == planner and c.viewpoint == viewpoint and person.id not in excluded]
+            correct = [float(t.correct) for t, c, person in rows if t.role == "main" and t.answered_at is not None
+                       and c.planner == planner and c.viewpoint == viewpoint and person.id not in excluded]
+            conditions.append({"planner": planner, "viewpoint": viewpoint, **summarize(scores).to_dict(),
+                               "accuracy": sum(correct) / len(correct) if correct else None})
+    people = []
+    for pid, p in participants.items():
+        scores = p.pop("scores")
+        summary = summarize(scores)
+        people.append({**p, "mean_score": summary.mean, "excluded": pid in excluded})
+    built = {c.planner for c in active_clips(session, study) if c.role == "main"}
+    missing = [{"planner": name, "hint": PLANNER_HINTS.get(name, "")} for name in definition.planners if name not in built]
+    return {
+        "study": study.slug, "title": study.title,
+        "planners": list(definition.planners), "viewpoints": list(definition.viewpoints),
+        "conditions": conditions, "participants": people,
+        "progress": {
+            "participants": len(people), "consented": sum(p["consented"] for p in people),
+            "completed": sum(p["completed"] for p in people),
+            "trials_answered": sum(p["answered"] for p in people), "trials_total": sum(p["total"] for p in people),
+            "excluded": len(excluded)},
+        "missing_planners": missing,
+    }
