@@ -46,7 +46,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from robot.model import EFFORT_LIMITS, START_QPOS, forward_kinematics, joint_limits, load_model, tool_tip_pose
+from robot.model import EFFORT_LIMITS, START_QPOS, forward_kinematics, joint_limits, load_model
 from robot.reward import RewardConfig, reward_terms
 from robot.scenario import Scenario, ScenarioSampling, sample_scenario
 from robot.viewpoint import Viewpoint
@@ -101,6 +101,10 @@ class LegibleReachEnv(gym.Env):
         else:
             self.action_space = spaces.Box(self._limits[:, 0].astype(np.float32),
                                            self._limits[:, 1].astype(np.float32), dtype=np.float32)
+        self._action_low = self.action_space.low.astype(float)
+        self._action_high = self.action_space.high.astype(float)
+        self._tip_site = self.model.site("tool_tip").id
+        self._tip_quat = np.empty(4)
         _, self._goal_quat = forward_kinematics(self.model, mujoco.MjData(self.model), np.asarray(self.config.start_qpos))
         self.scenario: Scenario | None = None
         self._steps = 0
@@ -138,6 +142,12 @@ class LegibleReachEnv(gym.Env):
         if self.config.start_noise > 0 and "qpos" not in options:
             qpos = qpos + self.np_random.uniform(-self.config.start_noise, self.config.start_noise, 6)
         self.data.qpos[:6] = np.clip(qpos, self._limits[:, 0], self._limits[:, 1])
+        self._goal = np.asarray(self.scenario.goal, dtype=float)
+        self._distraction = np.asarray(self.scenario.distraction, dtype=float)
+        # Parts of the observation that stay fixed through an episode.
+        self._obs_buffer = np.zeros(OBSERVATION_SIZE, dtype=np.float32)
+        self._obs_buffer[19:22], self._obs_buffer[22:25] = self._goal, self._distraction
+        self._obs_buffer[33:36] = self.scenario.viewpoint.encoding()
         self.data.mocap_pos[self._goal_body] = self.scenario.goal
         self.data.mocap_pos[self._distraction_body] = self.scenario.distraction
         if self.config.control_mode == "position":
@@ -164,35 +174,39 @@ class LegibleReachEnv(gym.Env):
         action = np.asarray(action, dtype=float)
         if action.shape != (6,):
             raise ValueError(f"action must have shape (6,), got {action.shape}")
-        self.data.ctrl[:] = np.clip(action, self.action_space.low, self.action_space.high)
+        np.clip(action, self._action_low, self._action_high, out=self.data.ctrl)
         mujoco.mj_step(self.model, self.data, nstep=self.config.frame_skip)
         self._steps += 1
-        info = self._info()
+        tip, quat = self.tool_tip()
+        info = self._info(tip, quat)
         terminated = bool(self.config.terminate_on_success and info["is_success"])
         truncated = self._steps >= self.config.max_steps
-        return self._observation(), info["reward"], terminated, truncated, info
+        return self._observation(tip, quat), info["reward"], terminated, truncated, info
 
     # ------------------------------------------------------------------ helpers
     def tool_tip(self) -> tuple[np.ndarray, np.ndarray]:
-        return tool_tip_pose(self.model, self.data)
+        """Tool-tip position and orientation quaternion (w, x, y, z), as fresh arrays."""
+        mujoco.mju_mat2Quat(self._tip_quat, self.data.site_xmat[self._tip_site])
+        return self.data.site_xpos[self._tip_site].copy(), self._tip_quat.copy()
 
-    def _observation(self) -> np.ndarray:
-        tip, quat = self.tool_tip()
-        goal = np.asarray(self.scenario.goal)
-        distraction = np.asarray(self.scenario.distraction)
+    def _observation(self, tip: np.ndarray | None = None, quat: np.ndarray | None = None) -> np.ndarray:
+        if tip is None:
+            tip, quat = self.tool_tip()
         viewpoint = self.scenario.viewpoint
-        projected = viewpoint.project(distraction) - viewpoint.project(tip)
-        return np.concatenate([
-            self.data.qpos[:6],
-            self.data.qvel[:6] * self.config.velocity_scale,
-            tip, quat, goal, distraction, goal - tip, distraction - tip, projected,
-            viewpoint.encoding(),
-        ]).astype(np.float32)
+        obs = self._obs_buffer
+        obs[0:6] = self.data.qpos[:6]
+        obs[6:12] = self.data.qvel[:6] * self.config.velocity_scale
+        obs[12:15], obs[15:19] = tip, quat
+        obs[25:28] = self._goal - tip
+        obs[28:31] = to_distraction = self._distraction - tip
+        obs[31:33] = viewpoint.project_offset(to_distraction, tip)
+        return obs.copy()
 
-    def _info(self) -> dict[str, Any]:
-        tip, quat = self.tool_tip()
-        terms = reward_terms(tip, quat, np.asarray(self.scenario.goal), self._goal_quat,
-                             np.asarray(self.scenario.distraction), self.scenario.viewpoint, self.config.reward)
+    def _info(self, tip: np.ndarray | None = None, quat: np.ndarray | None = None) -> dict[str, Any]:
+        if tip is None:
+            tip, quat = self.tool_tip()
+        terms = reward_terms(tip, quat, self._goal, self._goal_quat, self._distraction,
+                             self.scenario.viewpoint, self.config.reward)
         terms["is_success"] = bool(terms["d_goal"] <= self.config.success_tolerance)
         terms["is_success_10cm"] = bool(terms["d_goal"] <= self.config.paper_success_tolerance)
         terms["time"] = self._steps * self.dt

@@ -37,7 +37,8 @@ def indicator_penalty(x: float, threshold: float) -> float:
 def reward_terms(tip: np.ndarray, tip_quat: np.ndarray, goal: np.ndarray, goal_quat: np.ndarray,
                  distraction: np.ndarray, viewpoint: Viewpoint,
                  config: RewardConfig = RewardConfig()) -> dict[str, float]:
-    d_goal = float(np.linalg.norm(tip - goal))
+    offset = tip - goal
+    d_goal = float(np.sqrt(offset @ offset))
     d_distract = float(viewpoint.projected_distance(tip, distraction))
     e_rot = rotation_angle(tip_quat, goal_quat)
     height = float(tip[2])

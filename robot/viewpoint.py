@@ -20,6 +20,7 @@ name      azimuth    elevation    what the observer sees
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -125,21 +126,30 @@ class Viewpoint:
         az, el = np.radians(self.azimuth), np.radians(self.elevation)
         return np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
 
-    @property
+    @cached_property
     def forward(self) -> np.ndarray:
         """Unit viewing direction (from the observer into the scene)."""
         return -self._towards_camera()
 
-    @property
+    @cached_property
     def up(self) -> np.ndarray:
         """Image-up direction: the derivative of the camera direction by elevation, which stays
         defined when looking straight down (then it points away from the observer's azimuth)."""
         az, el = np.radians(self.azimuth), np.radians(self.elevation)
         return np.array([-np.sin(el) * np.cos(az), -np.sin(el) * np.sin(az), np.cos(el)])
 
-    @property
+    @cached_property
     def right(self) -> np.ndarray:
         return np.cross(self.forward, self.up)
+
+    @cached_property
+    def _plane(self) -> np.ndarray:
+        """(3, 2) matrix taking a 3D offset to (right, up) coordinates."""
+        return np.column_stack([self.right, self.up])
+
+    @cached_property
+    def _origin(self) -> np.ndarray:
+        return np.asarray(self.lookat if self.orthographic else self.camera_position, dtype=float)
 
     @property
     def camera_position(self) -> np.ndarray:
@@ -149,21 +159,33 @@ class Viewpoint:
     def encoding(self) -> np.ndarray:
         """Observation encoding: the unit viewing direction. Continuous, so a policy can be
         asked about viewpoints it never saw in training (unlike a one-hot of preset names)."""
+        return self._encoding.copy()
+
+    @cached_property
+    def _encoding(self) -> np.ndarray:
         return self.forward.astype(np.float32)
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """Project 3D points (..., 3) in the base frame to the observer's 2D plane (..., 2), metres."""
-        points = np.asarray(points, dtype=float)
-        rel = points - np.asarray(self.lookat if self.orthographic else self.camera_position)
-        u, v = rel @ self.right, rel @ self.up
+        rel = np.asarray(points, dtype=float) - self._origin
+        planar = rel @ self._plane
         if self.orthographic:
-            return np.stack([u, v], axis=-1)
+            return planar
         depth = np.maximum(rel @ self.forward, 1e-6)
-        scale = self.distance / depth
-        return np.stack([u * scale, v * scale], axis=-1)
+        return planar * (self.distance / depth)[..., None]
+
+    def project_offset(self, offset: np.ndarray, origin: np.ndarray) -> np.ndarray:
+        """Projection of ``origin + offset`` minus that of ``origin`` (cheap when orthographic)."""
+        if self.orthographic:
+            return offset @ self._plane
+        return self.project(origin + offset) - self.project(origin)
 
     def projected_distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return np.linalg.norm(self.project(a) - self.project(b), axis=-1)
+        if self.orthographic:  # linear projection: project the difference once
+            diff = (np.asarray(a, dtype=float) - np.asarray(b, dtype=float)) @ self._plane
+        else:
+            diff = self.project(a) - self.project(b)
+        return np.sqrt(np.sum(diff * diff, axis=-1))
 
     def camera_quaternion(self) -> np.ndarray:
         """MuJoCo camera orientation (w, x, y, z): camera x = right, y = up, -z = forward."""

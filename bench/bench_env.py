@@ -1,0 +1,56 @@
+"""Environment overhead: LegibleReach-v0 steps/s against bare ``mj_step`` x 20 on the same
+model, measured in the same run (machines here are noisy; the ratio is what counts).
+Target: the env costs under 25% on top of the physics."""
+
+import os
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from robot.env import LegibleReachEnv  # noqa: E402
+from robot.model import START_QPOS, load_model  # noqa: E402
+
+STEPS = 3000
+
+
+def bare_physics() -> float:
+    model = load_model()
+    data = mujoco.MjData(model)
+    data.qpos[:6] = START_QPOS
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (STEPS, 6))
+    start = time.perf_counter()
+    for i in range(STEPS):
+        data.ctrl[:] = actions[i]
+        mujoco.mj_step(model, data, nstep=20)
+        if i % 100 == 99:
+            mujoco.mj_resetData(model, data)
+            data.qpos[:6] = START_QPOS
+    return STEPS / (time.perf_counter() - start)
+
+
+def environment() -> float:
+    env = LegibleReachEnv()
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (STEPS, 6)).astype(np.float32)
+    start = time.perf_counter()
+    for i in range(STEPS):
+        _, _, terminated, truncated, _ = env.step(actions[i])
+        if terminated or truncated:
+            env.reset()
+    return STEPS / (time.perf_counter() - start)
+
+
+if __name__ == "__main__":
+    best_bare, best_env = 0.0, 0.0
+    for _ in range(3):  # interleaved repeats; keep the best of each
+        best_bare = max(best_bare, bare_physics())
+        best_env = max(best_env, environment())
+    overhead = best_bare / best_env - 1
+    print(f"bare mj_step x20 : {best_bare:8.0f} steps/s")
+    print(f"LegibleReach-v0  : {best_env:8.0f} steps/s")
+    print(f"env / bare ratio : {best_env / best_bare:.2f}  (overhead {100 * overhead:.0f}%, target < 25%)")

@@ -1,0 +1,75 @@
+"""Learning curves across seeds: the paper's Fig. 5 (mean +- SD of return and success rate
+against environment steps), from the ``curve.csv`` each SAC run writes."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from planners.sac import DATA
+
+
+def load_curves(root: Path = DATA / "sac") -> dict[str, list[dict[str, float]]]:
+    curves = {}
+    for path in sorted(root.glob("seed*/curve.csv")):
+        rows = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(path.open())]
+        if rows:
+            curves[path.parent.name] = rows
+    return curves
+
+
+def aggregate(curves: dict[str, list[dict[str, float]]], column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Steps, mean, SD and seed count of ``column`` at the steps any seed reached."""
+    steps = sorted({row["timesteps"] for rows in curves.values() for row in rows})
+    means, sds, counts = [], [], []
+    for step in steps:
+        values = [row[column] for rows in curves.values() for row in rows if row["timesteps"] == step]
+        means.append(np.mean(values))
+        sds.append(np.std(values))
+        counts.append(len(values))
+    return np.array(steps), np.array(means), np.array(sds), np.array(counts)
+
+
+def write_summary(curves, path: Path) -> Path:
+    columns = ("mean_return", "success_rate", "success_rate_10cm")
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["timesteps", "seeds"] + [f"{c}_{s}" for c in columns for s in ("mean", "sd")])
+        series = {c: aggregate(curves, c) for c in columns}
+        steps, _, _, counts = series[columns[0]]
+        for i, step in enumerate(steps):
+            writer.writerow([int(step), int(counts[i])] + [f"{series[c][k][i]:.4f}" for c in columns for k in (1, 2)])
+    return path
+
+
+def plot_learning_curves(root: Path = DATA / "sac", out: Path | None = None) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    curves = load_curves(root)
+    if not curves:
+        raise FileNotFoundError(f"no learning curves under {root}/seed*/curve.csv; train with `legible train sac`")
+    out = out or root / "learning_curves.png"
+    fig, axes = plt.subplots(2, 1, figsize=(6.4, 6.0), sharex=True)
+    for ax, column, label in ((axes[0], "mean_return", "episode return"),
+                              (axes[1], "success_rate", "success rate (2 cm)")):
+        steps, mean, sd, _ = aggregate(curves, column)
+        ax.plot(steps, mean, color="#1f5fbf")
+        ax.fill_between(steps, mean - sd, mean + sd, color="#1f5fbf", alpha=0.25, linewidth=0)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    steps, mean, sd, _ = aggregate(curves, "success_rate_10cm")
+    axes[1].plot(steps, mean, color="#d9822b", linestyle="--", label="within 10 cm (paper's code)")
+    axes[1].legend(loc="lower right")
+    axes[1].set_ylim(-0.02, 1.02)
+    axes[1].set_xlabel("environment steps")
+    axes[0].set_title(f"SAC on LegibleReach-v0, mean ± SD over {len(curves)} seed(s)")
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    write_summary(curves, out.with_suffix(".csv"))
+    return out

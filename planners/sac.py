@@ -1,0 +1,255 @@
+"""Soft actor-critic on ``LegibleReach-v0`` (paper Table I), and the SAC and RL-Mix planners.
+
+``train_sac`` trains with stable-baselines3, evaluates on fixed held-out scenarios every
+``eval_every`` steps (success within 2 cm and within 10 cm, return, per viewpoint) into a
+learning-curve CSV, checkpoints the model and its replay buffer (git-ignored) so that an
+interrupted run resumes where it stopped.
+
+RL-Mix is the same policy told the other viewpoint (side <-> top) while the motion is judged,
+and filmed, from the true one.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robot.env import EnvConfig, LegibleReachEnv
+from robot.rollout import rollout
+from robot.scenario import Scenario
+from robot.trajectory import Trajectory
+from robot.viewpoint import Viewpoint, opposite
+
+DATA = Path(__file__).resolve().parent.parent / "data"
+DEFAULT_POLICY = DATA / "sac" / "seed0" / "policy.zip"
+CURVE_COLUMNS = ["timesteps", "wall_minutes", "mean_return", "success_rate", "success_rate_10cm",
+                 "median_final_distance", "success_rate_side", "success_rate_top"]
+EVAL_SEED_BASE = 1_000_000  # evaluation scenarios never coincide with training resets
+
+
+@dataclass(frozen=True)
+class SACConfig:
+    """Paper Table I, plus the stable-baselines3 settings the paper leaves at their defaults."""
+
+    buffer_size: int = 1_000_000
+    batch_size: int = 256
+    gamma: float = 0.95
+    learning_rate: float = 3e-3
+    net_arch: tuple[int, ...] = (256, 256)
+    tau: float = 0.005
+    learning_starts: int = 1_000
+    train_freq: int = 1
+    gradient_steps: int = 1
+    ent_coef: str = "auto"
+    torch_threads: int = 1  # one core per seed: run seeds side by side instead
+    eval_every: int = 5_000
+    eval_episodes: int = 20
+    checkpoint_every: int = 10_000
+    env: EnvConfig = field(default_factory=EnvConfig)
+
+
+def _configure_torch(threads: int) -> None:
+    import torch
+
+    torch.set_num_threads(threads)
+
+
+def evaluate_policy_success(model, env: LegibleReachEnv, episodes: int, seed_base: int = EVAL_SEED_BASE) -> dict[str, float]:
+    """Deterministic rollouts on fixed scenarios: return, success at 2 cm and 10 cm (ever
+    reached during the episode), median final distance, success per viewpoint."""
+    returns, success, success10, final, by_view = [], [], [], [], {"side": [], "top": []}
+    for i in range(episodes):
+        obs, info = env.reset(seed=seed_base + i)
+        total, reached, reached10 = 0.0, False, False
+        for _ in range(env.config.max_steps):
+            action, _ = model.predict(obs, deterministic=True)
+            obs, reward, terminated, truncated, info = env.step(action)
+            total += reward
+            reached |= info["is_success"]
+            reached10 |= info["is_success_10cm"]
+            if terminated or truncated:
+                break
+        returns.append(total)
+        success.append(reached)
+        success10.append(reached10)
+        final.append(info["d_goal"])
+        by_view.setdefault(env.scenario.viewpoint.name, []).append(reached)
+    return {
+        "mean_return": float(np.mean(returns)),
+        "success_rate": float(np.mean(success)),
+        "success_rate_10cm": float(np.mean(success10)),
+        "median_final_distance": float(np.median(final)),
+        "success_rate_side": float(np.mean(by_view["side"])) if by_view["side"] else float("nan"),
+        "success_rate_top": float(np.mean(by_view["top"])) if by_view["top"] else float("nan"),
+    }
+
+
+def _make_callback(config: SACConfig, out_dir: Path, buffer_path: Path, curve_path: Path, started_at: float,
+                   wall_offset: float):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class EvalAndCheckpoint(BaseCallback):
+        """Learning curve rows every ``eval_every`` steps; checkpoint every ``checkpoint_every``."""
+
+        def __init__(self):
+            super().__init__()
+            self.eval_env = LegibleReachEnv(config.env)
+
+        def _on_step(self) -> bool:
+            t = self.num_timesteps
+            if t % config.eval_every == 0:
+                stats = evaluate_policy_success(self.model, self.eval_env, config.eval_episodes)
+                minutes = wall_offset + (time.time() - started_at) / 60
+                row = {"timesteps": t, "wall_minutes": round(minutes, 2), **stats}
+                new = not curve_path.exists()
+                with curve_path.open("a", newline="") as f:
+                    writer = csv.DictWriter(f, fieldnames=CURVE_COLUMNS)
+                    if new:
+                        writer.writeheader()
+                    writer.writerow(row)
+                print(f"[sac] {t:>7} steps  {minutes:6.1f} min  return {stats['mean_return']:8.1f}  "
+                      f"success {stats['success_rate']:.2f} (10 cm {stats['success_rate_10cm']:.2f})  "
+                      f"median final {100 * stats['median_final_distance']:.1f} cm", flush=True)
+            if t % config.checkpoint_every == 0:
+                save_checkpoint(self.model, out_dir, buffer_path)
+            return True
+
+    return EvalAndCheckpoint()
+
+
+def save_checkpoint(model, out_dir: Path, buffer_path: Path) -> None:
+    tmp = out_dir / "checkpoint.tmp.zip"
+    model.save(tmp)
+    tmp.replace(out_dir / "checkpoint.zip")
+    buffer_path.parent.mkdir(parents=True, exist_ok=True)
+    model.save_replay_buffer(buffer_path.with_suffix(".tmp.pkl"))
+    buffer_path.with_suffix(".tmp.pkl").replace(buffer_path)
+
+
+def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = None, resume: bool = False,
+              config: SACConfig = SACConfig(), progress_bar: bool = True) -> Path:
+    """Train SAC for ``steps`` environment steps in total (a resumed run continues to that
+    total). Writes ``policy.zip`` (final), ``checkpoint.zip``, ``curve.csv`` and ``config.json``
+    into ``out_dir`` (default data/sac/seedN); returns the policy path."""
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.monitor import Monitor
+
+    import json
+
+    _configure_torch(config.torch_threads)
+    out_dir = Path(out_dir) if out_dir else DATA / "sac" / f"seed{seed}"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    buffer_path = out_dir / "replay_buffer.pkl"  # large; git-ignored, kept for --resume
+    curve_path = out_dir / "curve.csv"
+    env = Monitor(LegibleReachEnv(config.env))
+    env.reset(seed=seed)
+    checkpoint = out_dir / "checkpoint.zip"
+    wall_offset = 0.0
+    if resume:
+        if not checkpoint.exists():
+            raise FileNotFoundError(f"no checkpoint to resume at {checkpoint}; train without --resume first")
+        model = SAC.load(checkpoint, env=env, device="cpu")
+        if buffer_path.exists():
+            model.load_replay_buffer(buffer_path)
+        else:
+            print(f"[sac] replay buffer {buffer_path} not found: resuming with an empty buffer")
+        if curve_path.exists():
+            rows = list(csv.DictReader(curve_path.open()))
+            rows = [r for r in rows if int(r["timesteps"]) <= model.num_timesteps]
+            wall_offset = float(rows[-1]["wall_minutes"]) if rows else 0.0
+            with curve_path.open("w", newline="") as f:
+                writer = csv.DictWriter(f, fieldnames=CURVE_COLUMNS)
+                writer.writeheader()
+                writer.writerows(rows)
+        remaining = max(0, steps - model.num_timesteps)
+        print(f"[sac] resuming seed {seed} at {model.num_timesteps} steps; {remaining} to go")
+    else:
+        if curve_path.exists():
+            curve_path.unlink()
+        model = SAC(
+            "MlpPolicy", env, buffer_size=config.buffer_size, batch_size=config.batch_size, gamma=config.gamma,
+            learning_rate=config.learning_rate, tau=config.tau, learning_starts=config.learning_starts,
+            train_freq=config.train_freq, gradient_steps=config.gradient_steps, ent_coef=config.ent_coef,
+            policy_kwargs={"net_arch": list(config.net_arch)}, seed=seed, device="cpu", verbose=0,
+        )
+        remaining = steps
+    (out_dir / "config.json").write_text(json.dumps({"seed": seed, "steps": steps, **_jsonable(asdict(config))}, indent=2))
+    callback = _make_callback(config, out_dir, buffer_path, curve_path, time.time(), wall_offset)
+    model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=not resume,
+                progress_bar=progress_bar)
+    policy = out_dir / "policy.zip"
+    model.save(out_dir / "policy.tmp.zip")
+    (out_dir / "policy.tmp.zip").replace(policy)
+    save_checkpoint(model, out_dir, buffer_path)
+    print(f"[sac] wrote {policy} and {curve_path}")
+    return policy
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+# ---------------------------------------------------------------------- planners
+def load_policy(path: str | Path = DEFAULT_POLICY):
+    from stable_baselines3 import SAC
+
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"SAC policy {path} is missing; train one with `legible train sac --seed 0`")
+    try:
+        return SAC.load(path, device="cpu")
+    except Exception as err:  # a truncated or foreign zip
+        raise ValueError(f"SAC policy {path} is corrupt ({err}); retrain with `legible train sac --seed 0`") from err
+
+
+def tell_viewpoint(observation: np.ndarray, viewpoint: Viewpoint) -> np.ndarray:
+    """The observation as if the observer stood at ``viewpoint`` (indices of robot.env)."""
+    obs = observation.copy()
+    tip, distraction = obs[12:15], obs[22:25]
+    obs[31:33] = viewpoint.project(distraction) - viewpoint.project(tip)
+    obs[33:36] = viewpoint.encoding()
+    return obs
+
+
+class SACPlanner:
+    """Closed-loop rollout of the trained SAC policy (torque control)."""
+
+    name = "sac"
+
+    def __init__(self, policy_path: str | Path = DEFAULT_POLICY, env_config: EnvConfig | None = None,
+                 told_viewpoint: str | None = None):
+        _configure_torch(1)
+        self.model = load_policy(policy_path)
+        self.env = LegibleReachEnv(env_config or EnvConfig())
+        self.told_viewpoint = told_viewpoint
+
+    def _told(self, scenario: Scenario) -> Viewpoint:
+        return scenario.viewpoint
+
+    def plan(self, scenario: Scenario, on_step=None) -> Trajectory:
+        told = self._told(scenario)
+
+        def policy(obs: np.ndarray, _step: int) -> np.ndarray:
+            action, _ = self.model.predict(tell_viewpoint(obs, told), deterministic=True)
+            return action
+
+        return rollout(self.env, policy, scenario, self.name, on_step=on_step,
+                       metadata={"told_viewpoint": told.label})
+
+
+class RLMixPlanner(SACPlanner):
+    """The ablation: the SAC policy is told the other viewpoint (side <-> top)."""
+
+    name = "rlmix"
+
+    def _told(self, scenario: Scenario) -> Viewpoint:
+        return opposite(scenario.viewpoint)
