@@ -1,0 +1,256 @@
+"""Participant endpoints, good and bad input, on SQLite and on PostgreSQL."""
+
+import json
+
+import pytest
+from fastapi.testclient import TestClient
+from sqlmodel import Session, select
+
+from app.api import Settings, create_app
+from study.models import Clip, Participant, Trial
+from study.testing import drop_schema, fake_catalogue, fast_study, new_schema, postgres_unavailable, POSTGRES_URL
+
+TOKEN = "test-token-123"
+CONDITION_WORDS = ["expert", "bc", "sac", "rlmix", "straight", "side", "top", "goal", "distraction", "planner",
+                   "viewpoint", "attention"]
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def client(request, tmp_path):
+    schema = None
+    if request.param == "postgresql":
+        reason = postgres_unavailable()
+        if reason:
+            pytest.skip(reason)
+        schema = new_schema()
+        settings = Settings(data_dir=tmp_path, database_url=POSTGRES_URL, database_schema=schema, token=TOKEN)
+    else:
+        settings = Settings(data_dir=tmp_path, database_url=f"sqlite:///{tmp_path / 'study.db'}", token=TOKEN)
+    app = create_app(settings)
+    study = fast_study(completion_url="https://app.prolific.com/submissions/complete?cc={code}",
+                       completion_code="C0DE42")
+    fake_catalogue(app.state.engine, study, settings.clips_dir, duration=4.0)
+    with TestClient(app) as c:
+        c.engine = app.state.engine
+        yield c
+    app.state.engine.dispose()
+    if schema:
+        drop_schema(schema)
+
+
+def start(client, **body):
+    r = client.post("/api/studies/paper/sessions", json=body)
+    assert r.status_code == 200, r.text
+    return r.json()
+
+
+def begin(client, **body):
+    state = start(client, **body)
+    pid = state["participant_id"]
+    assert client.post(f"/api/sessions/{pid}/consent").json()["stage"] == "trials"
+    return pid
+
+
+def answered(client):
+    with Session(client.engine) as s:
+        return len(list(s.exec(select(Trial).where(Trial.answered_at.is_not(None)))))
+
+
+def truth(client, trial_id):
+    with Session(client.engine) as s:
+        trial = s.get(Trial, trial_id)
+        return trial, s.get(Clip, trial.clip_id)
+
+
+def test_whole_session_scores_on_the_server(client):
+    state = start(client)
+    assert state["stage"] == "consent" and state["total"] == 10 and state["answered"] == 0
+    pid = state["participant_id"]
+    assert client.get(f"/api/sessions/{pid}/trial").status_code == 409  # consent first
+    client.post(f"/api/sessions/{pid}/consent")
+    expected = {}
+    for k in range(10):
+        trial = client.get(f"/api/sessions/{pid}/trial").json()
+        assert trial["position"] == k + 1 and trial["practice"] == (k == 0)
+        row, clip = truth(client, trial["trial_id"])
+        guess = clip.goal_color if k % 3 else clip.distraction_color
+        paused = k != 5
+        t_pause = 0.5 * (k % 4) if paused else None
+        r = client.post(f"/api/sessions/{pid}/trials/{trial['trial_id']}/answer",
+                        json={"paused": paused, "t_pause": t_pause, "guess": guess, "reaction_time_ms": 321.5})
+        assert r.status_code == 200 and r.json() == {"trial_id": trial["trial_id"], "locked": True, "repeated": False}
+        tp = t_pause if paused else 4.0
+        expected[trial["trial_id"]] = (4.0 - tp) / 4.0 * (guess == clip.goal_color)
+    with Session(client.engine) as s:
+        for trial_id, score in expected.items():
+            row = s.get(Trial, trial_id)
+            assert row.score == pytest.approx(score) and row.t_video == 4.0 and row.reaction_time_ms == 321.5
+            assert row.served_at is not None and row.answered_at >= row.served_at
+    state = client.get(f"/api/sessions/{pid}").json()
+    assert state["stage"] == "questionnaire"
+    r = client.post(f"/api/sessions/{pid}/questionnaire", json={"answers": {"age_band": "25-34"}})
+    assert r.json()["stage"] == "complete"
+    done = client.post(f"/api/sessions/{pid}/complete").json()
+    assert done["stage"] == "done" and done["completion_code"] == "C0DE42"
+    assert done["redirect_url"] == "https://app.prolific.com/submissions/complete?cc=C0DE42"
+    assert client.post(f"/api/sessions/{pid}/complete").json() == done  # idempotent
+    trial_id = next(iter(expected))
+    r = client.post(f"/api/sessions/{pid}/trials/{trial_id}/answer", json={"paused": False, "guess": "blue"})
+    assert r.status_code == 409
+
+
+def test_resume_by_participant_id_and_by_prolific_id(client):
+    a = start(client)
+    assert start(client, participant_id=a["participant_id"])["participant_id"] == a["participant_id"]
+    b = start(client, PROLIFIC_PID="5f1a2b3c", STUDY_ID="st1", SESSION_ID="se1")
+    again = start(client, PROLIFIC_PID="5f1a2b3c", STUDY_ID="st1", SESSION_ID="se2")
+    assert again["participant_id"] == b["participant_id"] != a["participant_id"]
+    assert start(client, PROLIFIC_PID="other")["participant_id"] != b["participant_id"]
+    # A stale stored id from an unknown participant just starts a new session.
+    assert start(client, participant_id="unknownid")["participant_id"] not in (a["participant_id"], b["participant_id"])
+    with Session(client.engine) as s:
+        person = s.get(Participant, b["participant_id"])
+        assert (person.prolific_pid, person.prolific_study_id, person.prolific_session_id) == ("5f1a2b3c", "st1", "se1")
+        orders = [json.loads(p.order_json) for p in s.exec(select(Participant).order_by(Participant.sequence))]
+    assert len({tuple(o) for o in orders}) > 1  # counterbalanced: orders differ between participants
+    # Reload mid-study: the same trial comes back until it is answered.
+    pid = b["participant_id"]
+    client.post(f"/api/sessions/{pid}/consent")
+    first = client.get(f"/api/sessions/{pid}/trial").json()
+    assert client.get(f"/api/sessions/{pid}/trial").json() == first
+    client.post(f"/api/sessions/{pid}/trials/{first['trial_id']}/answer", json={"paused": False, "guess": "blue"})
+    assert start(client, PROLIFIC_PID="5f1a2b3c")["answered"] == 1
+    assert client.get(f"/api/sessions/{pid}/trial").json()["position"] == 2
+
+
+def test_repeat_is_idempotent_and_conflict_is_refused(client):
+    pid = begin(client)
+    trial = client.get(f"/api/sessions/{pid}/trial").json()
+    url = f"/api/sessions/{pid}/trials/{trial['trial_id']}/answer"
+    body = {"paused": True, "t_pause": 1.25, "guess": "orange", "reaction_time_ms": 900}
+    assert client.post(url, json=body).json()["repeated"] is False
+    assert client.post(url, json=body).json()["repeated"] is True
+    r = client.post(url, json={**body, "guess": "blue"})
+    assert r.status_code == 409 and "different answer" in r.json()["detail"]
+    r = client.post(url, json={**body, "t_pause": 2.0})
+    assert r.status_code == 409
+    trial_row, _ = truth(client, trial["trial_id"])
+    assert (trial_row.guess, trial_row.t_pause) == ("orange", 1.25)
+
+
+def test_answers_must_come_in_order(client):
+    pid = begin(client)
+    with Session(client.engine) as s:
+        later = s.exec(select(Trial).where(Trial.participant_id == pid, Trial.position == 3)).one()
+    r = client.post(f"/api/sessions/{pid}/trials/{later.id}/answer", json={"paused": False, "guess": "blue"})
+    assert r.status_code == 409 and "in order" in r.json()["detail"]
+    assert answered(client) == 0
+
+
+@pytest.mark.parametrize("body, status, message", [
+    ({"paused": True, "t_pause": -0.1, "guess": "blue"}, 422, "negative"),
+    ({"paused": True, "t_pause": 4.5, "guess": "blue"}, 422, "beyond the clip"),
+    ({"paused": True, "guess": "blue"}, 422, "required"),
+    ({"paused": True, "t_pause": 1.0, "guess": "green"}, 422, "one of the clip's objects"),
+    ({"paused": True, "t_pause": 1.0, "guess": "blue", "planner": "x"}, 422, "planner: Extra inputs"),
+    ({"paused": "maybe", "guess": "blue"}, 422, "paused"),
+    ({"paused": True, "t_pause": "soon", "guess": "blue"}, 422, "t_pause"),
+    ({"paused": False, "guess": "blue", "reaction_time_ms": -5}, 422, "reaction_time_ms"),
+])
+def test_bad_answers_are_refused_and_nothing_is_stored(client, body, status, message):
+    pid = begin(client)
+    trial = client.get(f"/api/sessions/{pid}/trial").json()
+    r = client.post(f"/api/sessions/{pid}/trials/{trial['trial_id']}/answer", json=body)
+    assert r.status_code == status and message in r.json()["detail"], r.text
+    assert answered(client) == 0
+
+
+@pytest.mark.parametrize("raw", ['{"paused": true, "t_pause": NaN, "guess": "blue"}',
+                                 '{"paused": true, "t_pause": Infinity, "guess": "blue"}',
+                                 '{"paused": true, "t_pause": 1e999, "guess": "blue"}',
+                                 '{"paused": true, "t_pause": 1.0, "guess": "blue"',
+                                 '[1, 2, 3]'])
+def test_nan_infinity_and_malformed_json_are_422(client, raw):
+    pid = begin(client)
+    trial = client.get(f"/api/sessions/{pid}/trial").json()
+    r = client.post(f"/api/sessions/{pid}/trials/{trial['trial_id']}/answer", content=raw,
+                    headers={"Content-Type": "application/json"})
+    assert r.status_code == 422 and r.json()["detail"]
+    assert answered(client) == 0
+
+
+def test_unknown_ids_oversized_bodies(client):
+    pid = begin(client)
+    assert client.get("/api/sessions/nobody/trial").status_code == 404
+    assert client.get("/api/sessions/nobody").json()["detail"].startswith("unknown participant")
+    assert client.post(f"/api/sessions/{pid}/trials/nosuchtrial/answer",
+                       json={"paused": False, "guess": "blue"}).status_code == 404
+    assert client.post("/api/studies/nostudy/sessions", json={}).status_code == 404
+    assert client.get("/api/studies/nostudy").status_code == 404
+    assert client.get("/api/studies/BAD%20SLUG").status_code == 422
+    assert client.post(f"/api/sessions/{'x' * 100}/consent").status_code == 422
+    r = client.post("/api/studies/paper/sessions", json={"PROLIFIC_PID": "a" * 20000})
+    assert r.status_code == 413 and "too large" in r.json()["detail"]
+    r = client.post("/api/studies/paper/sessions", json={"PROLIFIC_PID": "<script>"})
+    assert r.status_code == 422 and "PROLIFIC_PID" in r.json()["detail"]
+    # Another participant's trial is unknown to this one.
+    other = begin(client)
+    theirs = client.get(f"/api/sessions/{other}/trial").json()["trial_id"]
+    assert client.post(f"/api/sessions/{pid}/trials/{theirs}/answer",
+                       json={"paused": False, "guess": "blue"}).status_code == 404
+    assert answered(client) == 0
+
+
+def test_questionnaire_validation(client):
+    pid = begin(client)
+    url = f"/api/sessions/{pid}/questionnaire"
+    assert client.post(url, json={"answers": {"shoe_size": "42"}}).status_code == 422
+    assert client.post(url, json={"answers": {"age_band": "12"}}).status_code == 422
+    assert client.post(url, json={"answers": {"age_band": 3}}).status_code == 422
+    assert client.post(url, json={"answers": {"age_band": "18-24"}}).status_code == 200
+    assert client.post(url, json={"answers": {"age_band": "18-24"}}).status_code == 200
+    assert client.post(url, json={"answers": {"age_band": "25-34"}}).status_code == 409
+    assert client.post(f"/api/sessions/{pid}/complete").status_code == 409  # trials left
+
+
+def test_nothing_before_the_answer_reveals_the_condition(client):
+    page = client.get("/study/paper")
+    assert page.status_code == 200 and "text/html" in page.headers["content-type"]
+    info = client.get("/api/studies/paper").json()
+    assert set(info) == {"slug", "title", "consent", "instructions", "end_text", "questionnaire"}
+    pid = begin(client)
+    seen = [json.dumps(info), json.dumps(client.get(f"/api/sessions/{pid}").json())]
+    for _ in range(10):
+        trial = client.get(f"/api/sessions/{pid}/trial").json()
+        assert set(trial) == {"trial_id", "position", "total", "practice", "video_url", "media_type", "choices"}
+        assert trial["choices"] == ["blue", "orange"]  # fixed order: position says nothing
+        video = client.get(trial["video_url"])
+        assert video.status_code == 200 and video.headers["content-type"] == "video/mp4"
+        for header in ("last-modified", "etag", "content-disposition"):
+            assert header not in video.headers
+        seen += [json.dumps(trial), json.dumps(dict(video.headers))]
+        client.post(f"/api/sessions/{pid}/trials/{trial['trial_id']}/answer", json={"paused": False, "guess": "blue"})
+    text = " ".join(seen).lower()
+    for word in CONDITION_WORDS:
+        assert f'"{word}' not in text and f"/{word}" not in text and f"{word}." not in text, word
+    for name in ("participant.js", "participant.html"):
+        body = client.get(f"/static/{name}").text.lower()
+        assert "planner" not in body and "viewpoint" not in body
+
+
+def test_clip_endpoint(client):
+    with Session(client.engine) as s:
+        clip = s.exec(select(Clip)).first()
+    (client.app.state.settings.clips_dir / clip.filename).write_bytes(bytes(range(256)) * 4)
+    full = client.get(f"/api/clips/{clip.id}")
+    assert full.status_code == 200 and len(full.content) == 1024
+    part = client.get(f"/api/clips/{clip.id}", headers={"Range": "bytes=0-99"})
+    assert part.status_code == 206 and part.content == full.content[:100]
+    assert client.get("/api/clips/unknownclip").status_code == 404
+    assert client.get("/api/clips/..%2F..%2Fstudy.db").status_code in (404, 422)
+
+
+def test_root_redirects_with_prolific_parameters(client):
+    r = client.get("/?PROLIFIC_PID=abc&STUDY_ID=s&SESSION_ID=t", follow_redirects=False)
+    assert r.status_code == 307 and r.headers["location"] == "/study/paper?PROLIFIC_PID=abc&STUDY_ID=s&SESSION_ID=t"
+    assert client.get("/study/unknown").status_code == 404
