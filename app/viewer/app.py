@@ -392,6 +392,7 @@ class ViewerApp:
                 self.ghost.set_qpos(s.compare.joints_at(t))
             self.gui.timeline.value = round(float(t), 2)
             self._update_plot()
+        self.server.flush()  # send the frame now rather than at the next 1/60 s message window
 
     # ------------------------------------------------------------------ planning
     def _plan_initial(self) -> None:
