@@ -19,8 +19,12 @@ def utcnow() -> datetime:
 
 
 def opaque_id(nbytes: int = 12) -> str:
-    """A random URL-safe id that says nothing about what it names."""
-    return secrets.token_urlsafe(nbytes)
+    """A random URL-safe id that says nothing about what it names. It starts with a letter or
+    digit, so a spreadsheet never mistakes it for a formula (and the CSV keeps it verbatim)."""
+    while True:
+        value = secrets.token_urlsafe(nbytes)
+        if value[0].isalnum():
+            return value
 
 
 class Study(SQLModel, table=True):
