@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from typing import Iterable
 
 import numpy as np
-from scipy import stats
 
 # A pause reported this far (s) past the clip's end is read as "at the end" (decoder rounding).
 PAUSE_TOLERANCE_S = 0.05
@@ -69,5 +68,7 @@ def summarize(values: Iterable[float], confidence: float = CONFIDENCE) -> Summar
     if n == 1:
         return Summary(1, mean, None, None, None)
     sd = float(x.std(ddof=1))
+    from scipy import stats  # here: importing scipy.stats costs seconds at server start
+
     half = float(stats.t.ppf(0.5 + confidence / 2, n - 1) * sd / math.sqrt(n))
     return Summary(n, mean, sd, mean - half, mean + half)
