@@ -200,8 +200,9 @@ class BCModel:
             net.load_state_dict(payload["state_dict"])
             stats = {k: payload[k].numpy().astype(float) for k in ("x_mean", "x_std", "y_mean", "y_std")}
         except Exception as err:  # torch raises many kinds on a damaged file
+            detail = (str(err).strip().splitlines() or [""])[0][:160]
             raise BCArtefactError(f"{directory / POLICY_FILE} is corrupt or does not match {CONFIG_FILE} "
-                                  f"({type(err).__name__}: {err}); {REGENERATE_HINT}") from err
+                                  f"({type(err).__name__}: {detail}); {REGENERATE_HINT}") from err
         net.eval()
         return cls(config, net, summary=meta.get("summary", {}), **stats)
 
