@@ -407,6 +407,7 @@ class ViewerApp:
             self._status(f"**Planning with {name} failed:** {type(err).__name__}: {err}")
             return
         self.set_trajectory(trajectory)
+        self._show_planner_status(name)
         self._status(f"Showing **{name}**. Press **Play**, or **Plan now** to watch it being planned.")
 
     def plan_now(self, wait: bool = False) -> threading.Thread | None:

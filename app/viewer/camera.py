@@ -19,7 +19,7 @@ import viser
 from robot.viewpoint import Viewpoint
 
 ORTHO_STANDOFF = 30.0  # m from the look-at point, for the orthographic approximation
-NEAR_FRACTION = 0.25  # near plane at this fraction of the camera's distance to the look-at point
+NEAR_FRACTION = 0.1  # near plane at this fraction of the camera's distance to the look-at point
 FAR_MARGIN = 5.0  # m beyond the look-at point
 
 
@@ -51,12 +51,13 @@ def apply_to_client(client: viser.ClientHandle, pose: CameraPose) -> bool:
     camera = client.camera
     try:
         with client.atomic():
+            # Up first: the browser's orbit controls place the camera in the up vector's frame.
+            camera.up_direction = pose.up
             camera.far = pose.far
             camera.near = pose.near
             camera.fov = pose.fov
             camera.position = pose.position
             camera.look_at = pose.look_at
-            camera.up_direction = pose.up
     except AssertionError:  # viser asserts until the browser sent its first camera message
         return False
     return True
