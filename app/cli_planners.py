@@ -14,7 +14,7 @@ PLANNER_CHOICES = ("expert", "bc", "sac", "rlmix", "straight")
 
 
 def _fail(message: str) -> None:
-    console.print(f"[red]error:[/] {message}")
+    console.print(f"[red]error:[/] {message}", soft_wrap=True)
     raise typer.Exit(code=1)
 
 
@@ -27,6 +27,9 @@ def register(app: typer.Typer) -> None:
         seed: Optional[int] = typer.Option(None, help="sample the scenario with this seed; default: the paper's on-the-way scene"),
         out: Optional[Path] = typer.Option(None, "--out", "-o", help="trajectory .npz (a .json sidecar is written beside it)"),
         clip: Optional[Path] = typer.Option(None, help="also render a clip (.mp4 or .webm) from the viewpoint"),
+        width: int = typer.Option(640, help="clip width (multiple of 16)"),
+        height: int = typer.Option(480, help="clip height (multiple of 16)"),
+        fps: int = typer.Option(30, help="clip frame rate"),
     ) -> None:
         """Plan one motion and write its trajectory (and, with --clip, its clip)."""
         from planners.base import make_planner
@@ -57,16 +60,17 @@ def register(app: typer.Typer) -> None:
         path = trajectory.save(out)
         console.print(f"[green]wrote[/] {path} and {path.with_suffix('.json')} ({len(trajectory)} steps, "
                       f"{trajectory.duration:.2f} s, success={trajectory.success}, "
-                      f"legibility={legibility_score(trajectory, view):.3f})")
+                      f"legibility={legibility_score(trajectory, view):.3f})", soft_wrap=True)
         note = trajectory.metadata.get("note")
         if note:
             console.print(f"[yellow]note:[/] {note}")
         if clip is not None:
-            from robot.render import render_clip
+            from robot.render import RenderConfig, render_clip
 
             with console.status("rendering the clip..."):
                 try:
-                    info = render_clip(trajectory, view, clip, seed=seed or 0)
+                    info = render_clip(trajectory, view, clip, RenderConfig(width=width, height=height, fps=fps),
+                                       seed=seed or 0)
                 except ValueError as err:
                     raise typer.BadParameter(str(err), param_hint="--clip") from None
             console.print(f"[green]wrote[/] {info.path} ({info.frames} frames, {info.duration:.2f} s)")
@@ -182,7 +186,7 @@ def register(app: typer.Typer) -> None:
         with console.status("loading planners..."):
             loaded, skipped = load_planners(config.planners)
         for name, why in skipped.items():
-            console.print(f"[yellow]skipping {name}:[/] {why}")
+            console.print(f"[yellow]skipping {name}:[/] {why}", soft_wrap=True)
         if not loaded:
             _fail("no planner could be loaded")
         result = evaluate(config, loaded)

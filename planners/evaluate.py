@@ -158,10 +158,10 @@ def summary_table(summary: Sequence[dict[str, Any]]):
     from rich.table import Table
 
     table = Table(title="Planners on held-out scenarios (metrics in the true viewpoint)")
-    for column, justify in (("planner", "left"), ("view", "left"), ("n", "right"), ("success 2 cm", "right"),
-                            ("success 10 cm", "right"), ("time to goal (s)", "right"), ("path (m)", "right"),
-                            ("min proj. dist. (m)", "right"), ("legibility", "right")):
-        table.add_column(column, justify=justify)
+    for column, justify in (("planner", "left"), ("view", "left"), ("n", "right"), ("succ 2cm", "right"),
+                            ("succ 10cm", "right"), ("t goal s", "right"), ("path m", "right"),
+                            ("min proj d m", "right"), ("legib.", "right")):
+        table.add_column(column, justify=justify, no_wrap=column in ("planner", "view"))
     for s in summary:
         ttg = "-" if math.isnan(s["time_to_goal"]) else f"{s['time_to_goal']:.2f}"
         table.add_row(s["planner"], s["viewpoint"], str(s["episodes"]), f"{100 * s['success_rate']:.0f}%",

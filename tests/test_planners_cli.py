@@ -1,0 +1,103 @@
+"""The planner commands of the ``legible`` CLI, end to end on small inputs."""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from app.cli import app
+from planners.demos import DemoLibrary, write_recording_csv
+from robot.trajectory import Trajectory
+
+runner = CliRunner()
+
+
+def invoke(*args):
+    result = runner.invoke(app, list(args))
+    return result, " ".join(result.output.split())  # rich wraps long lines
+
+
+def test_plan_writes_trajectory_and_clip(tmp_path):
+    out = tmp_path / "expert_top.npz"
+    clip = tmp_path / "expert_top.mp4"
+    result, output = invoke("plan", "--planner", "expert", "--viewpoint", "top", "--out", str(out), "--clip", str(clip),
+                            "--width", "160", "--height", "128", "--fps", "10")
+    assert result.exit_code == 0, output
+    trajectory = Trajectory.load(out)
+    assert trajectory.planner == "expert" and trajectory.success
+    assert trajectory.scenario.viewpoint.name == "top"
+    assert json.loads(out.with_suffix(".json").read_text())["planner"] == "expert"
+    assert clip.exists() and clip.stat().st_size > 1000
+
+
+@pytest.mark.parametrize("planner", ["straight", "bc"])
+def test_plan_other_planners_with_seed(tmp_path, planner):
+    out = tmp_path / f"{planner}.npz"
+    result, output = invoke("plan", "-p", planner, "--viewpoint", "-90,20", "--seed", "10003", "--out", str(out))
+    assert result.exit_code == 0, output
+    assert Trajectory.load(out).scenario.seed == 10003
+
+
+def test_plan_rejects_bad_input():
+    result, output = invoke("plan", "--planner", "teleport")
+    assert result.exit_code != 0 and "choose from" in output
+    result, output = invoke("plan", "--viewpoint", "behind")
+    assert result.exit_code != 0 and "preset" in output
+
+
+def test_demos_import_and_train_bc(tmp_path):
+    demos = tmp_path / "demos"
+    result, output = invoke("demos", "--per-viewpoint", "1", "--out", str(demos))
+    assert result.exit_code == 0, output
+    assert len(DemoLibrary.load(demos)) == 2
+    recording = write_recording_csv(DemoLibrary.load().get(40), tmp_path / "lab_recording.csv")
+    result, output = invoke("import-demos", str(recording), "--out", str(demos))
+    assert result.exit_code == 0, output
+    assert len(DemoLibrary.load(demos)) == 3
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time,joint1\n0,0\n")
+    result, output = invoke("import-demos", str(bad), "--out", str(demos))
+    assert result.exit_code == 1 and "missing column" in output and "nothing was imported" in output
+    model = tmp_path / "bc"
+    result, output = invoke("train", "bc", "--epochs", "3", "--demos", str(demos), "--out", str(model))
+    assert result.exit_code == 0, output
+    assert (model / "policy.pt").exists() and "final loss" in output
+    result, output = invoke("train", "bc", "--epochs", "3", "--demos", str(tmp_path / "none"), "--out", str(model))
+    assert result.exit_code == 1 and "legible demos" in output
+
+
+def test_train_sac_is_wired():
+    result, output = invoke("train", "sac", "--help")
+    assert result.exit_code == 0
+    for option in ("--seed", "--steps", "--out", "--resume"):
+        assert option in output
+
+
+def test_evaluate_writes_csv_and_table(tmp_path):
+    out = tmp_path / "eval.csv"
+    result, output = invoke("evaluate", "--episodes", "1", "-p", "straight", "-p", "expert", "--out", str(out))
+    assert result.exit_code == 0, output
+    lines = out.read_text().splitlines()
+    assert lines[0].startswith("planner,viewpoint,seed,success")
+    assert len(lines) == 1 + 2 * 2  # 2 planners x 2 viewpoints x 1 episode
+    summary = (tmp_path / "eval_summary.csv").read_text()
+    assert "legibility" in summary.splitlines()[0]
+    assert "expert" in output and "straight" in output
+
+
+def test_evaluate_skips_unloadable_planner(monkeypatch, tmp_path):
+    from planners import evaluate as ev
+
+    def factory(name):
+        if name == "bc":
+            raise FileNotFoundError("no model")
+        from planners.base import make_planner
+        return make_planner(name)
+
+    loaded, skipped = ev.load_planners(["straight", "bc"], factory)
+    assert list(loaded) == ["straight"] and "no model" in skipped["bc"]
+    result = ev.evaluate(ev.EvaluationConfig(episodes=1, viewpoints=("side",)), loaded, progress=False)
+    row = result.rows[0]
+    assert row["planner"] == "straight" and row["seed"] == 10_000
+    assert 0.0 <= row["legibility"] <= 1.0 and np.isfinite(row["path_length"])
