@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import mujoco
@@ -54,5 +55,5 @@ def forward_kinematics(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndar
 
 def rotation_angle(quat_a: np.ndarray, quat_b: np.ndarray) -> float:
     """Absolute rotation angle (rad) between two orientations given as unit quaternions."""
-    dot = abs(float(np.dot(quat_a, quat_b)))
-    return 2.0 * float(np.arccos(min(1.0, dot)))
+    dot = abs(float(quat_a[0] * quat_b[0] + quat_a[1] * quat_b[1] + quat_a[2] * quat_b[2] + quat_a[3] * quat_b[3]))
+    return 2.0 * math.acos(min(1.0, dot))

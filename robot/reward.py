@@ -11,6 +11,7 @@ z: tool-tip height above the table. Every term is returned by name so the env ca
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,8 +38,8 @@ def indicator_penalty(x: float, threshold: float) -> float:
 def reward_terms(tip: np.ndarray, tip_quat: np.ndarray, goal: np.ndarray, goal_quat: np.ndarray,
                  distraction: np.ndarray, viewpoint: Viewpoint,
                  config: RewardConfig = RewardConfig()) -> dict[str, float]:
-    offset = tip - goal
-    d_goal = float(np.sqrt(offset @ offset))
+    dx, dy, dz = tip[0] - goal[0], tip[1] - goal[1], tip[2] - goal[2]
+    d_goal = math.sqrt(dx * dx + dy * dy + dz * dz)
     d_distract = float(viewpoint.projected_distance(tip, distraction))
     e_rot = rotation_angle(tip_quat, goal_quat)
     height = float(tip[2])
