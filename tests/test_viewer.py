@@ -159,3 +159,26 @@ def test_orthographic_camera_frames_the_same_height():
     distance = np.linalg.norm(pose.position - pose.look_at)
     assert 2 * distance * np.tan(pose.fov / 2) == pytest.approx(view.ortho_height)
     assert np.allclose((pose.look_at - pose.position) / distance, view.forward)
+
+
+class _ClosedLoopPlanner:
+    """A stand-in learned planner: zero torques, rolled out with robot.rollout (5 steps)."""
+
+    name = "zero"
+
+    def plan(self, scenario, on_step=None):
+        from robot.env import LegibleReachEnv
+        from robot.rollout import rollout
+
+        env = LegibleReachEnv(max_steps=5)
+        return rollout(env, lambda obs, step: np.zeros(6), scenario, self.name, on_step=on_step)
+
+
+def test_closed_loop_planners_stream_each_simulated_step():
+    from app.viewer.planning import plan_streaming
+
+    seen = []
+    trajectory = plan_streaming(_ClosedLoopPlanner(), Scenario.on_the_way("top"), lambda t, q, tip: seen.append((t, tip)))
+    assert len(seen) == len(trajectory) == 6  # the start state, then one per action
+    assert np.allclose([t for t, _ in seen], trajectory.times)
+    assert np.allclose([tip for _, tip in seen], trajectory.tip_positions)
