@@ -69,7 +69,7 @@ class BCConfig:
     seed: int = 0
     threads: int = 1
     # rollout
-    interpolate: bool = True  # spread each predicted step over the prediction period
+    interpolate: bool = False  # spread each predicted step over the prediction period (hold it: better here)
     stop_on_success: bool = True
 
     def __post_init__(self) -> None:

@@ -201,7 +201,7 @@ class DemoSetConfig:
     per_viewpoint: int = 30
     viewpoints: tuple[str, ...] = ("side", "top")
     seed: int = 0  # scenario seeds are seed + i; held-out evaluation uses 10_000 and up
-    include_hard_case: bool = True  # the first demo of each viewpoint is the paper's on-the-way scene
+    include_hard_case: bool = True  # demos 0 and 1 of each viewpoint: the on-the-way scene and its swap
     sampling: ScenarioSampling = field(default_factory=ScenarioSampling)
 
 
@@ -212,7 +212,9 @@ def demo_scenarios(config: DemoSetConfig = DemoSetConfig()) -> list[Scenario]:
         for i in range(config.per_viewpoint):
             seed = config.seed + v * config.per_viewpoint + i
             if config.include_hard_case and i < 2:
-                scenario = Scenario.on_the_way(viewpoint, mirror=bool(i))
+                # the paper's on-the-way scene, and the same objects with the roles swapped
+                scenario = Scenario.on_the_way(viewpoint)
+                scenario = scenario.swapped() if i == 1 else scenario
                 scenario = Scenario(scenario.goal, scenario.distraction, viewpoint, seed)
             else:
                 scenario = sample_scenario(np.random.default_rng(seed), config.sampling, viewpoint=viewpoint, seed=seed)
