@@ -121,4 +121,4 @@ def register(app: typer.Typer) -> None:
         console.print(f"participants: [bold]{base}/study/{definition.slug}[/]  (Prolific: append "
                       "?PROLIFIC_PID={{%PROLIFIC_PID%}}&STUDY_ID={{%STUDY_ID%}}&SESSION_ID={{%SESSION_ID%}})")
         console.print(f"researcher:   [bold]{base}/researcher?token={settings.token}[/]")
-        uvicorn.run(app_, host=host, port=port, log_level="warning")
+        uvicorn.run(app_, host=host, port=port, log_level="warning", timeout_keep_alive=30)

@@ -70,7 +70,8 @@ from pathlib import Path
 from app.api import Settings, create_app
 settings = Settings(data_dir=Path(sys.argv[1]), database_url=sys.argv[2] or None,
                     database_schema=sys.argv[3] or None, token=sys.argv[4])
-uvicorn.run(create_app(settings), host="127.0.0.1", port=int(sys.argv[5]), log_level="warning")
+uvicorn.run(create_app(settings), host="127.0.0.1", port=int(sys.argv[5]), log_level="warning",
+            timeout_keep_alive=30)
 """
 
 
@@ -82,12 +83,17 @@ def start_server(data_dir, port: int, token: str, database_url: str = "", schema
 
     import httpx
 
+    from pathlib import Path
+
+    log_path = Path(data_dir) / f"server-{port}.log"
+    log = open(log_path, "ab")  # a file, not a pipe: a chatty server must never block on its output
     proc = subprocess.Popen([python or sys.executable, "-c", SERVER_SCRIPT, str(data_dir), database_url, schema, token,
-                             str(port)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+                             str(port)], stdout=log, stderr=subprocess.STDOUT)
+    log.close()
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         if proc.poll() is not None:
-            raise RuntimeError(f"server exited: {proc.stdout.read().decode()[-2000:]}")
+            raise RuntimeError(f"server exited: {log_path.read_text()[-2000:]}")
         try:
             httpx.get(f"http://127.0.0.1:{port}/api/openapi.json", timeout=1.0)
             return proc

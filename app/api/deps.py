@@ -3,18 +3,23 @@
 from __future__ import annotations
 
 import secrets
-from typing import Annotated, Iterator
+from typing import Annotated, AsyncIterator
 
-from fastapi import Depends, HTTPException, Path, Request
+from fastapi import Depends, HTTPException, Request
 from sqlmodel import Session
 
-from study import service
-from study.models import Participant
 
 
-def get_db(request: Request) -> Iterator[Session]:
-    with Session(request.app.state.engine) as session:
+async def get_db(request: Request) -> AsyncIterator[Session]:
+    # An async dependency on purpose: its clean-up (closing the session, which hands the
+    # connection back to the pool) runs on the event loop. A sync one needs a thread-pool
+    # slot to close, and under load every slot can be waiting for a pooled connection that
+    # only such a close would free - a deadlock that ends in pool time-outs.
+    session = Session(request.app.state.engine)
+    try:
         yield session
+    finally:
+        session.close()
 
 
 DB = Annotated[Session, Depends(get_db)]
@@ -40,8 +45,23 @@ def require_researcher(request: Request) -> None:
 Researcher = Depends(require_researcher)
 
 
-def get_participant(db: DB, participant_id: Annotated[str, Path(max_length=64)]) -> Participant:
-    return service.get_participant(db, participant_id)
+# No dependency looks up the participant: a dependency that queries holds a pooled
+# connection while its request waits for a thread to run the endpoint (see get_db).
 
 
-CurrentParticipant = Annotated[Participant, Depends(get_participant)]
+def releases_db(endpoint):
+    """Close the request's session as soon as the endpoint has its answer, not after the
+    response is sent: under load, hundreds of finished requests waiting to be written out
+    would otherwise each hold a pooled connection."""
+    import functools
+
+    @functools.wraps(endpoint)
+    def wrapper(*args, **kwargs):
+        try:
+            return endpoint(*args, **kwargs)
+        finally:
+            db = kwargs.get("db")
+            if db is not None:
+                db.close()
+
+    return wrapper

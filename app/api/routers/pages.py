@@ -9,7 +9,7 @@ from urllib.parse import urlencode
 from fastapi import APIRouter, Path, Request
 from fastapi.responses import FileResponse, HTMLResponse, RedirectResponse
 
-from app.api.deps import DB, token_from
+from app.api.deps import DB, releases_db, token_from
 from study import service
 
 router = APIRouter(tags=["pages"])
@@ -24,6 +24,7 @@ def root(request: Request):
 
 
 @router.get("/study/{slug}", include_in_schema=False)
+@releases_db
 def participant_page(slug: Slug, db: DB, request: Request):
     service.get_study(db, slug)
     return FileResponse(request.app.state.settings.static_dir / "participant.html",

@@ -8,7 +8,7 @@ from typing import Annotated
 from fastapi import APIRouter, HTTPException, Path, Request
 from starlette.responses import FileResponse
 
-from app.api.deps import DB, CurrentParticipant
+from app.api.deps import DB, releases_db
 from app.api.schemas import (AnswerRequest, AnswerResult, QuestionnaireRequest, SessionRequest, SessionState,
                              StudyInfo, TrialInfo)
 from study import service
@@ -20,11 +20,13 @@ OpaqueId = Annotated[str, Path(max_length=64, pattern=r"^[A-Za-z0-9_\-]+$")]
 
 
 @router.get("/studies/{slug}", response_model=StudyInfo)
+@releases_db
 def study_info(slug: Slug, db: DB):
     return service.definition_of(service.get_study(db, slug)).public()
 
 
 @router.post("/studies/{slug}/sessions", response_model=SessionState)
+@releases_db
 def start_session(slug: Slug, body: SessionRequest, db: DB, request: Request):
     """Start or resume: by the participant id the page stored, or by the Prolific id."""
     participant = service.start_session(
@@ -35,35 +37,47 @@ def start_session(slug: Slug, body: SessionRequest, db: DB, request: Request):
 
 
 @router.get("/sessions/{participant_id}", response_model=SessionState)
-def session_state(participant: CurrentParticipant, db: DB):
+@releases_db
+def session_state(participant_id: OpaqueId, db: DB):
+    participant = service.get_participant(db, participant_id)
     return service.state(db, participant)
 
 
 @router.post("/sessions/{participant_id}/consent", response_model=SessionState)
-def give_consent(participant: CurrentParticipant, db: DB):
+@releases_db
+def give_consent(participant_id: OpaqueId, db: DB):
+    participant = service.get_participant(db, participant_id)
     service.consent(db, participant)
     return service.state(db, participant)
 
 
 @router.get("/sessions/{participant_id}/trial", response_model=TrialInfo)
-def current_trial(participant: CurrentParticipant, db: DB):
+@releases_db
+def current_trial(participant_id: OpaqueId, db: DB):
+    participant = service.get_participant(db, participant_id)
     return service.current_trial(db, participant)
 
 
 @router.post("/sessions/{participant_id}/trials/{trial_id}/answer", response_model=AnswerResult)
-def answer(participant: CurrentParticipant, trial_id: OpaqueId, body: AnswerRequest, db: DB):
+@releases_db
+def answer(participant_id: OpaqueId, trial_id: OpaqueId, body: AnswerRequest, db: DB):
+    participant = service.get_participant(db, participant_id)
     return service.answer(db, participant, trial_id, body.paused, body.t_pause, body.guess, body.reaction_time_ms)
 
 
 @router.post("/sessions/{participant_id}/questionnaire", response_model=SessionState)
-def questionnaire(participant: CurrentParticipant, body: QuestionnaireRequest, db: DB):
+@releases_db
+def questionnaire(participant_id: OpaqueId, body: QuestionnaireRequest, db: DB):
+    participant = service.get_participant(db, participant_id)
     service.submit_questionnaire(db, participant, body.answers)
     return service.state(db, participant)
 
 
 @router.post("/sessions/{participant_id}/complete", response_model=SessionState)
-def complete(participant: CurrentParticipant, db: DB):
+@releases_db
+def complete(participant_id: OpaqueId, db: DB):
     """Commits the completion; only then does the page redirect to the completion URL."""
+    participant = service.get_participant(db, participant_id)
     return service.complete(db, participant)
 
 
@@ -75,6 +89,7 @@ class NeutralFileResponse(FileResponse):
 
 
 @router.get("/clips/{clip_id}")
+@releases_db
 def clip_video(clip_id: OpaqueId, db: DB, request: Request):
     clip = db.get(Clip, clip_id)
     path = request.app.state.settings.clips_dir / clip.filename if clip is not None else None

@@ -8,7 +8,7 @@ from typing import Annotated
 from fastapi import APIRouter, Path
 from fastapi.responses import JSONResponse, Response
 
-from app.api.deps import DB, Researcher
+from app.api.deps import DB, releases_db, Researcher
 from study import export, service
 from study.results import results
 
@@ -17,6 +17,7 @@ Slug = Annotated[str, Path(max_length=64, pattern=r"^[a-z0-9][a-z0-9_-]*$")]
 
 
 @router.get("/studies")
+@releases_db
 def studies(db: DB):
     out = []
     for study in service.list_studies(db):
@@ -26,11 +27,13 @@ def studies(db: DB):
 
 
 @router.get("/studies/{slug}/results")
+@releases_db
 def study_results(slug: Slug, db: DB):
     return results(db, service.get_study(db, slug))
 
 
 @router.get("/studies/{slug}/clips")
+@releases_db
 def study_clips(slug: Slug, db: DB):
     study = service.get_study(db, slug)
     return [{"clip_id": c.id, "role": c.role, "planner": c.planner, "viewpoint": c.viewpoint,
@@ -40,6 +43,7 @@ def study_clips(slug: Slug, db: DB):
 
 
 @router.get("/studies/{slug}/export.csv")
+@releases_db
 def export_csv(slug: Slug, db: DB):
     study = service.get_study(db, slug)
     body = export.to_csv(export.trial_rows(db, study))
@@ -48,6 +52,7 @@ def export_csv(slug: Slug, db: DB):
 
 
 @router.get("/studies/{slug}/export.json")
+@releases_db
 def export_json(slug: Slug, db: DB):
     study = service.get_study(db, slug)
     return JSONResponse(export.to_json(db, study),
