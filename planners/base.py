@@ -15,7 +15,10 @@ class Planner(Protocol):
     name: str
 
     def plan(self, scenario: Scenario) -> Trajectory:
-        """A motion for ``scenario``, planned for the observer at ``scenario.viewpoint``."""
+        """A motion for ``scenario``, planned for the observer at ``scenario.viewpoint``.
+
+        Closed-loop planners (expert replay, BC, SAC, RL-Mix) also accept ``on_step``, called
+        with each simulated state as it happens (the viewer streams them)."""
 
 
 _FACTORIES: dict[str, Callable[..., Planner]] = {}

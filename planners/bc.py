@@ -295,7 +295,7 @@ class BCPlanner:
 
         return act
 
-    def plan(self, scenario: Scenario) -> Trajectory:
+    def plan(self, scenario: Scenario, on_step=None) -> Trajectory:
         return rollout(self.env, self.policy(scenario), scenario, self.name,
-                       stop_on_success=self.model.config.stop_on_success,
+                       stop_on_success=self.model.config.stop_on_success, on_step=on_step,
                        metadata={"steps_per_prediction": self.steps_per_prediction})

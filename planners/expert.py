@@ -299,21 +299,21 @@ class ExpertReplayPlanner:
             return demo, "recorded"
         return self.optimizer.demonstration(scenario), "optimized-on-demand"
 
-    def replay(self, demo, scenario: Scenario, metadata: dict | None = None) -> Trajectory:
+    def replay(self, demo, scenario: Scenario, metadata: dict | None = None, on_step=None) -> Trajectory:
         lead, dt = self.config.lead, self.env.dt
 
         def policy(_obs: np.ndarray, step: int) -> np.ndarray:
             return demo.joints_at((step + 1) * dt + lead)
 
         return rollout(self.env, policy, scenario, self.name, stop_on_success=self.config.stop_on_success,
-                       metadata=metadata)
+                       metadata=metadata, on_step=on_step)
 
-    def plan(self, scenario: Scenario) -> Trajectory:
+    def plan(self, scenario: Scenario, on_step=None) -> Trajectory:
         demo, source = self.demonstration_for(scenario)
         meta = {"demo_source": source, "demo_name": demo.name, "demo_origin": demo.source}
         if source != "recorded":
             meta["note"] = "no recorded demonstration matches this scenario; planned one with the optimizer and replayed it"
-        return self.replay(demo, scenario, meta)
+        return self.replay(demo, scenario, meta, on_step=on_step)
 
 
 def config_dict(config: ExpertConfig) -> dict[str, Any]:
