@@ -119,6 +119,6 @@ def register(app: typer.Typer) -> None:
         if settings.token_generated:
             console.print(f"[bold]generated the researcher token[/] and stored it in {data_dir / 'token'}")
         console.print(f"participants: [bold]{base}/study/{definition.slug}[/]  (Prolific: append "
-                      "?PROLIFIC_PID={{%PROLIFIC_PID%}}&STUDY_ID={{%STUDY_ID%}}&SESSION_ID={{%SESSION_ID%}})")
-        console.print(f"researcher:   [bold]{base}/researcher?token={settings.token}[/]")
+                      "?PROLIFIC_PID={{%PROLIFIC_PID%}}&STUDY_ID={{%STUDY_ID%}}&SESSION_ID={{%SESSION_ID%}})", soft_wrap=True)
+        console.print(f"researcher:   [bold]{base}/researcher?token={settings.token}[/]", soft_wrap=True)
         uvicorn.run(app_, host=host, port=port, log_level="warning", timeout_keep_alive=30)
