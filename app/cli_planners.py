@@ -1,4 +1,4 @@
-"""Planner commands: ``legible plan``, ``demos``, ``import-demos``, ``train bc|sac`` and ``evaluate``."""
+"""Planner commands: ``legible plan``, ``demos``, ``import-demos``, ``train bc|sac|curves`` and ``evaluate``."""
 
 from __future__ import annotations
 
@@ -156,6 +156,20 @@ def register(app: typer.Typer) -> None:
             _fail(f"SAC training is not available: {err}")
         path = train_sac(seed=seed, steps=steps, out_dir=out, resume=resume)
         console.print(f"[green]wrote[/] {path}")
+
+    @train.command("curves")
+    def train_curves_command(
+        root: Path = typer.Option(Path("data/sac"), help="folder holding seed*/curve.csv"),
+        out: Path = typer.Option(None, "--out", "-o", help="PNG to write (default ROOT/learning_curves.png)"),
+    ) -> None:
+        """Plot the SAC learning curves of all seeds (paper Fig. 5: mean +- SD of return and success)."""
+        from planners.curves import plot_learning_curves
+
+        try:
+            png = plot_learning_curves(root, out)
+        except FileNotFoundError as err:
+            _fail(str(err))
+        console.print(f"[green]wrote[/] {png} and {png.with_suffix('.csv')}")
 
     # ------------------------------------------------------------------ evaluation
     @app.command("evaluate")
