@@ -94,9 +94,8 @@ def register(app: typer.Typer) -> None:
         settings = Settings(data_dir=data_dir, default_study=definition.slug)
         engine = make_engine(data_dir=data_dir)
         console.print(f"database: {describe_url(database_url(data_dir))}")
-        report = None
         if build:
-            report = build_with_progress(engine, definition, settings.clips_dir)
+            build_with_progress(engine, definition, settings.clips_dir)
         from sqlmodel import Session
 
         from study.catalogue import ensure_study

@@ -25,7 +25,7 @@ import httpx  # noqa: E402
 import numpy as np  # noqa: E402
 
 from study.db import make_engine  # noqa: E402
-from study.testing import (POSTGRES_URL, drop_schema, fake_catalogue, fast_study, free_port, new_schema,  # noqa: E402
+from study.testing import (POSTGRES_URL, drop_schema, catalogue_without_videos, fast_study, free_port, new_schema,  # noqa: E402
                            postgres_unavailable, start_server)
 
 
@@ -74,7 +74,7 @@ def run(backend: str, n: int) -> None:
         url, schema = (f"sqlite:///{tmp / 'study.db'}", "") if backend == "sqlite" else (POSTGRES_URL, new_schema())
         try:
             engine = make_engine(url, schema or None)
-            fake_catalogue(engine, fast_study(), tmp / "clips", duration=4.0)
+            catalogue_without_videos(engine, fast_study(), tmp / "clips", duration=4.0)
             engine.dispose()
             port = free_port()
             server = start_server(tmp, port, "bench", url, schema)

@@ -31,7 +31,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from planners.demos import DEFAULT_DEMOS_DIR, REPO_ROOT, DemoLibrary, Demonstration, _atomic_write
+from planners.demos import DEFAULT_DEMOS_DIR, REPO_ROOT, DemoLibrary, Demonstration
+from robot.files import atomic_write
 from robot.env import EnvConfig, LegibleReachEnv
 from robot.rollout import rollout
 from robot.scenario import Scenario
@@ -173,8 +174,8 @@ class BCModel:
                    **{k: torch.as_tensor(getattr(self, k)) for k in ("x_mean", "x_std", "y_mean", "y_std")}}
         meta = {"format": FORMAT, "features": list(FEATURES), "outputs": [f"next_joint{i}" for i in range(1, 7)],
                 "config": self.config.to_dict(), "summary": self.summary}
-        _atomic_write(directory / POLICY_FILE, lambda f: torch.save(payload, f))
-        _atomic_write(directory / CONFIG_FILE, lambda f: f.write(json.dumps(meta, indent=2).encode()))
+        atomic_write(directory / POLICY_FILE, lambda f: torch.save(payload, f))
+        atomic_write(directory / CONFIG_FILE, lambda f: f.write(json.dumps(meta, indent=2).encode()))
         return directory
 
     @classmethod

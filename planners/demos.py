@@ -28,14 +28,13 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from robot.files import atomic_write
 from robot.model import JOINT_NAMES, joint_limits, load_model
 from robot.scenario import Scenario, ScenarioSampling, sample_scenario
 from robot.viewpoint import Viewpoint
@@ -92,7 +91,7 @@ class Demonstration:
     # ------------------------------------------------------------------ files
     def save(self, path: str | Path) -> Path:
         path = Path(path).with_suffix(".npz")
-        _atomic_write(path, lambda f: np.savez_compressed(
+        atomic_write(path, lambda f: np.savez_compressed(
             f, format=np.array(FORMAT), times=self.times, joints=self.joints.astype(np.float32),
             scenario=np.array(self.scenario.to_json()), source=np.array(self.source),
             info=np.array(json.dumps(_jsonable(self.info)))))
@@ -179,7 +178,7 @@ def write_index(directory: Path, demos: Sequence[tuple[str, Demonstration]]) -> 
                 "samples": len(demo.times), "rate_hz": round(demo.rate, 3), "sha256": _sha256(directory / file)}
                for file, demo in demos]
     path = directory / INDEX_NAME
-    _atomic_write(path, lambda f: f.write(json.dumps({"format": FORMAT, "demos": entries}, indent=1).encode()))
+    atomic_write(path, lambda f: f.write(json.dumps({"format": FORMAT, "demos": entries}, indent=1).encode()))
     return path
 
 
@@ -331,7 +330,7 @@ def write_recording_csv(demo: Demonstration, path: str | Path) -> Path:
             writer.writerow([repr(float(t)), *(repr(float(v)) for v in q), *g, *d, view])
         f.write(text.getvalue().encode())
 
-    _atomic_write(path, write)
+    atomic_write(path, write)
     return path
 
 
@@ -369,17 +368,3 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.tolist()
     return value
-
-
-def _atomic_write(path: Path, write) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise

@@ -134,7 +134,7 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def write_csv(rows: Sequence[dict[str, Any]], path: str | Path, fields: Sequence[str]) -> Path:
-    from planners.demos import _atomic_write
+    from robot.files import atomic_write
 
     path = Path(path)
 
@@ -149,7 +149,7 @@ def write_csv(rows: Sequence[dict[str, Any]], path: str | Path, fields: Sequence
                                  round(v, 5) if isinstance(v, float) else v) for k, v in row.items()})
         f.write(text.getvalue().encode())
 
-    _atomic_write(path, write)
+    atomic_write(path, write)
     return path
 
 

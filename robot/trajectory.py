@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from robot.files import atomic_write
 from robot.scenario import Scenario
 
 CSV_COLUMNS = (
@@ -86,10 +85,10 @@ class Trajectory:
             "steps": len(self),
             "metadata": self.metadata,
         }
-        _atomic_write(path, lambda f: np.savez_compressed(
+        atomic_write(path, lambda f: np.savez_compressed(
             f, times=self.times, joints=self.joints,
             tip_positions=self.tip_positions, tip_orientations=self.tip_orientations))
-        _atomic_write(path.with_suffix(".json"), lambda f: f.write(json.dumps(meta, indent=2).encode()))
+        atomic_write(path.with_suffix(".json"), lambda f: f.write(json.dumps(meta, indent=2).encode()))
         return path
 
     @classmethod
@@ -135,19 +134,5 @@ class Trajectory:
             writer.writerows(self.csv_rows())
             f.write(text.getvalue().encode())
 
-        _atomic_write(path, write)
+        atomic_write(path, write)
         return path
-
-
-def _atomic_write(path: Path, write) -> None:
-    """Write through a temporary file in the same folder, then rename: never half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise

@@ -103,7 +103,7 @@ def start_server(data_dir, port: int, token: str, database_url: str = "", schema
     raise RuntimeError("server did not start within 60 s")
 
 
-def fake_catalogue(engine, definition, clips_dir, duration: float = 4.0) -> None:
+def catalogue_without_videos(engine, definition, clips_dir, duration: float = 4.0) -> None:
     """Record the study's clips without rendering (for servers whose video is never played)."""
     from sqlmodel import Session
 

@@ -8,7 +8,7 @@ from sqlmodel import Session, select
 
 from app.api import Settings, create_app
 from study.models import Clip, Participant, Trial
-from study.testing import drop_schema, fake_catalogue, fast_study, new_schema, postgres_unavailable, POSTGRES_URL
+from study.testing import drop_schema, catalogue_without_videos, fast_study, new_schema, postgres_unavailable, POSTGRES_URL
 
 TOKEN = "test-token-123"
 CONDITION_WORDS = ["expert", "bc", "sac", "rlmix", "straight", "side", "top", "goal", "distraction", "planner",
@@ -29,7 +29,7 @@ def client(request, tmp_path):
     app = create_app(settings)
     study = fast_study(completion_url="https://app.prolific.com/submissions/complete?cc={code}",
                        completion_code="C0DE42")
-    fake_catalogue(app.state.engine, study, settings.clips_dir, duration=4.0)
+    catalogue_without_videos(app.state.engine, study, settings.clips_dir, duration=4.0)
     with TestClient(app) as c:
         c.engine = app.state.engine
         yield c

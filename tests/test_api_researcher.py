@@ -14,7 +14,7 @@ from app.api.settings import TOKEN_ENV
 from study.export import COLUMNS
 from study.models import Clip, Trial
 from study.scoring import summarize
-from study.testing import drop_schema, fake_catalogue, fast_study, new_schema, postgres_unavailable, POSTGRES_URL
+from study.testing import drop_schema, catalogue_without_videos, fast_study, new_schema, postgres_unavailable, POSTGRES_URL
 
 TOKEN = "researcher-secret"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
@@ -32,8 +32,8 @@ def client(request, tmp_path):
     else:
         settings = Settings(data_dir=tmp_path, database_url=f"sqlite:///{tmp_path / 'study.db'}", token=TOKEN)
     app = create_app(settings)
-    fake_catalogue(app.state.engine, fast_study(), settings.clips_dir, duration=4.0)
-    fake_catalogue(app.state.engine, fast_study(slug="pilot", planners=("expert",), viewpoints=("top",)),
+    catalogue_without_videos(app.state.engine, fast_study(), settings.clips_dir, duration=4.0)
+    catalogue_without_videos(app.state.engine, fast_study(slug="pilot", planners=("expert",), viewpoints=("top",)),
                    settings.clips_dir, duration=2.0)
     with TestClient(app) as c:
         c.engine = app.state.engine

@@ -20,7 +20,7 @@ def test_episode_is_100_steps_of_40ms_and_info_has_every_reward_term():
     env = LegibleReachEnv()
     obs, info = env.reset(seed=3)
     assert obs.shape == (OBSERVATION_SIZE,) and env.dt == pytest.approx(0.04)
-    total, steps = 0.0, 0
+    steps = 0
     while True:
         obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
         terms = sum(info[k] for k in ("reward_goal", "reward_distraction", "reward_rotation", "reward_table"))

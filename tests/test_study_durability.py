@@ -12,7 +12,7 @@ from sqlmodel import Session, select
 
 from study.db import make_engine
 from study.models import Clip, Trial
-from study.testing import (POSTGRES_URL, drop_schema, fake_catalogue, fast_study, free_port, new_schema,
+from study.testing import (POSTGRES_URL, drop_schema, catalogue_without_videos, fast_study, free_port, new_schema,
                            postgres_unavailable, start_server)
 
 WORKERS = 6
@@ -49,7 +49,7 @@ def test_sigkill_loses_no_acknowledged_answer(tmp_path, backend):
     try:
         engine = make_engine(url, schema or None)
         study = fast_study(repetitions=2)  # 16 study trials per participant: plenty to submit
-        fake_catalogue(engine, study, tmp_path / "clips", duration=4.0)
+        catalogue_without_videos(engine, study, tmp_path / "clips", duration=4.0)
         port = free_port()
         server = start_server(tmp_path, port, "tok", url, schema)
         acked, stop = [], threading.Event()
