@@ -18,12 +18,18 @@ def utcnow() -> datetime:
     return datetime.now(timezone.utc)
 
 
+# Words a random id must not spell by chance, lest a participant read a condition into it.
+REVEALING_WORDS = ("expert", "bc", "sac", "rl", "mix", "straight", "side", "top", "goal", "distract", "planner")
+
+
 def opaque_id(nbytes: int = 12) -> str:
     """A random URL-safe id that says nothing about what it names. It starts with a letter or
-    digit, so a spreadsheet never mistakes it for a formula (and the CSV keeps it verbatim)."""
+    digit, so a spreadsheet never mistakes it for a formula (and the CSV keeps it verbatim),
+    and never contains a condition's name in any letter case."""
     while True:
         value = secrets.token_urlsafe(nbytes)
-        if value[0].isalnum():
+        lowered = value.lower()
+        if value[0].isalnum() and not any(word in lowered for word in REVEALING_WORDS):
             return value
 
 

@@ -132,3 +132,12 @@ def test_study_file_round_trip(tmp_path):
     with pytest.raises(StudyDefinitionError, match="does not exist"):
         load_study(tmp_path / "absent.toml")
     assert replace(study, repetitions=1).main_clips()[0][:2] == ("straight", "top")
+
+
+def test_opaque_ids_never_spell_a_condition():
+    from study.models import REVEALING_WORDS, opaque_id
+
+    for _ in range(3000):
+        value = opaque_id()
+        assert value[0].isalnum()
+        assert not any(word in value.lower() for word in REVEALING_WORDS)
