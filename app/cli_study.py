@@ -11,7 +11,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 console = Console()
 
-STUDY_OPTION = typer.Option(None, "--study", help="study file (TOML or JSON); default: the paper's 8-clip study")
+STUDY_OPTION = typer.Option(None, "--study", help="study file (TOML or JSON); default: the paper's study (8 trials per participant, 32 study clips)")
 DATA_OPTION = typer.Option(Path("data"), "--data-dir", help="where the database (SQLite), the clips and the token live")
 
 
@@ -59,10 +59,11 @@ def register(app: typer.Typer) -> None:
     @clips.command("build")
     def clips_build(
         study: Path = STUDY_OPTION, data_dir: Path = DATA_OPTION,
-        repetitions: int = typer.Option(None, help="clips per condition (scenario variants rotate); default: the study file's"),
+        repetitions: int = typer.Option(None, help="trials per condition per participant (each on a counterbalanced scenario variant); default: the study file's"),
         force: bool = typer.Option(False, help="render every clip again (old clips stay for old participants)"),
     ) -> None:
-        """Render the study's clip set (default: Expert, BC, SAC, RL-Mix x side, top) under opaque ids."""
+        """Render the study's clip set under opaque ids: every condition (default: Expert, BC, SAC, RL-Mix x side,
+        top) on every scenario variant, plus the practice clip and the attention check."""
         from study.db import database_url, describe_url, make_engine
 
         definition = _definition(study, repetitions)

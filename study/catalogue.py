@@ -67,17 +67,19 @@ class CatalogueReport:
 
 
 def clip_specs(definition: StudyDefinition) -> list[ClipSpec]:
-    """Every clip of the study: the practice clip, the study clips, the attention check."""
+    """Every clip of the study: the practice clip, the attention check and the study clips
+    (every condition on every scenario variant; which of them a participant sees is
+    ``StudyDefinition.participant_clips``). ``repetition`` holds the clip's take."""
     specs = []
     for role, extra in (("practice", definition.practice), ("attention", definition.attention)):
         if extra is not None:
             scenario = extra.scenario.scenario(extra.viewpoint)
             specs.append(ClipSpec(role, extra.planner, extra.viewpoint, 0, -1, extra.scenario.name or role,
                                   json.dumps(scenario.to_dict(), sort_keys=True)))
-    for planner, viewpoint, rep, index in definition.main_clips():
+    for planner, viewpoint, take, index in definition.main_clips():
         spec = definition.scenarios[index]
         scenario = spec.scenario(viewpoint)
-        specs.append(ClipSpec("main", planner, viewpoint, rep, index, spec.name or f"scenario-{index}",
+        specs.append(ClipSpec("main", planner, viewpoint, take, index, spec.name or f"scenario-{index}",
                               json.dumps(scenario.to_dict(), sort_keys=True)))
     return specs
 

@@ -3,7 +3,8 @@
 The file names the conditions (planner x viewpoint), the scenarios the clips are filmed on,
 how often each condition repeats, the ordering scheme, the texts (consent, instructions, end),
 a practice clip, an attention-check clip, an optional post-questionnaire and the completion URL.
-``study/default_study.toml`` is the paper's 8-clip study; ``load_study`` reads any other file.
+``study/default_study.toml`` is the paper's study (8 trials per participant, each condition on a
+counterbalanced scenario variant; 32 study clips in the catalogue); ``load_study`` reads any other file.
 """
 
 from __future__ import annotations
@@ -100,17 +101,46 @@ class StudyDefinition:
     def conditions(self) -> list[tuple[str, str]]:
         return [(p, v) for p in self.planners for v in self.viewpoints]
 
-    def main_clips(self) -> list[tuple[str, str, int, int]]:
-        """(planner, viewpoint, repetition, scenario index) of every study clip. Scenario
-        variants rotate with planner, viewpoint and repetition, so each viewpoint sees every
-        variant and no planner is filmed on one variant only."""
-        out = []
+    def slots(self) -> list[tuple[str, str, int]]:
+        """(planner, viewpoint, repetition) of the study trials every participant gets: each
+        condition ``repetitions`` times."""
+        return [(p, v, r) for p, v in self.conditions for r in range(self.repetitions)]
+
+    def base_variants(self) -> list[int]:
+        """Scenario index of each slot for participant 0 (see ``study.design.base_variants``)."""
+        from study.design import base_variants
+
+        return base_variants(len(self.planners), len(self.viewpoints), self.repetitions, len(self.scenarios))
+
+    def participant_clips(self, sequence: int) -> list[tuple[str, str, int, int]]:
+        """(planner, viewpoint, take, scenario index) of the study clips participant number
+        ``sequence`` sees, in slot order (before ordering). The variant of a slot is its base
+        variant rotated by ``variant_shift(sequence)``: within a participant the variants are
+        spread evenly over the conditions, across participants each condition is shown on
+        every variant equally often. ``take`` tells apart the clips of one condition on one
+        variant when a participant sees that pair more than once (repetitions > variants)."""
+        from study.design import order_rows, variant_shift
+
         n = len(self.scenarios)
-        for pi, planner in enumerate(self.planners):
-            for vi, viewpoint in enumerate(self.viewpoints):
-                for rep in range(self.repetitions):
-                    out.append((planner, viewpoint, rep, (pi + vi + rep) % n))
+        slots = self.slots()
+        shift = variant_shift(sequence, n, order_rows(len(slots), self.ordering))
+        out, seen = [], {}
+        for (planner, viewpoint, _), base in zip(slots, self.base_variants()):
+            index = (base + shift) % n
+            take = seen.get((planner, viewpoint, index), 0)
+            seen[(planner, viewpoint, index)] = take + 1
+            out.append((planner, viewpoint, take, index))
         return out
+
+    def main_clips(self) -> list[tuple[str, str, int, int]]:
+        """(planner, viewpoint, take, scenario index) of every study clip in the catalogue: every
+        condition on every scenario variant (as many takes as a participant may need of one
+        pair), so that whichever variant the rotation hands a participant exists."""
+        takes: dict[tuple[str, str], int] = {}
+        for planner, viewpoint, take, _ in self.participant_clips(0):
+            takes[(planner, viewpoint)] = max(takes.get((planner, viewpoint), 0), take + 1)
+        return [(planner, viewpoint, take, index) for planner, viewpoint in self.conditions
+                for take in range(takes[(planner, viewpoint)]) for index in range(len(self.scenarios))]
 
     def to_dict(self) -> dict[str, Any]:
         return json.loads(json.dumps(asdict(self)))

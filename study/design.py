@@ -13,6 +13,8 @@ the position the study file gives (the middle by default).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -51,3 +53,55 @@ def insert_attention(order: list, attention, position: int | None) -> list:
     """Insert the attention-check item at ``position`` (None: the middle) among the study items."""
     at = len(order) // 2 if position is None else min(position, len(order))
     return order[:at] + [attention] + order[at:]
+
+
+# ---------------------------------------------------------------------- scenario variants
+def base_variants(n_planners: int, n_viewpoints: int, repetitions: int, n_variants: int) -> list[int]:
+    """The scenario variant of every study slot (planner i, viewpoint j, repetition r; planner-major,
+    then viewpoint, then repetition) for participant 0; participant k adds ``variant_shift(k)``.
+
+    A greedy assignment, deterministic: slot by slot, take a variant among those used least so
+    far (so within one participant the variants are spread as evenly as possible: counts differ
+    by at most one), and among those prefer one this condition has not had yet (its repetitions
+    differ while there are variants enough), then one this planner has not had, then one this
+    viewpoint has not had; ties go to (i + j + r) mod V onwards. For the default 4 x 2 design and
+    4 variants: every variant twice, every viewpoint sees all four, every planner two different.
+    """
+    if min(n_planners, n_viewpoints, repetitions, n_variants) < 1:
+        raise ValueError("the design needs at least one planner, viewpoint, repetition and scenario")
+    total = [0] * n_variants
+    by_condition: dict[tuple[int, int], list[int]] = {}
+    by_planner: dict[int, list[int]] = {}
+    by_viewpoint: dict[int, list[int]] = {}
+    out = []
+    for i in range(n_planners):
+        for j in range(n_viewpoints):
+            for r in range(repetitions):
+                least = min(total)
+                prefer = (i + j + r) % n_variants
+                v = min((v for v in range(n_variants) if total[v] == least),
+                        key=lambda v: (by_condition.get((i, j), []).count(v), by_planner.get(i, []).count(v),
+                                       by_viewpoint.get(j, []).count(v), (v - prefer) % n_variants))
+                total[v] += 1
+                by_condition.setdefault((i, j), []).append(v)
+                by_planner.setdefault(i, []).append(v)
+                by_viewpoint.setdefault(j, []).append(v)
+                out.append(v)
+    return out
+
+
+def order_rows(n: int, ordering: str) -> int:
+    """How many different orders the ordering cycles through (1 unless it is a Latin square)."""
+    return len(williams_rows(n)) if ordering == "latin_square" and n > 0 else 1
+
+
+def variant_shift(sequence: int, n_variants: int, n_rows: int = 1) -> int:
+    """How far participant ``sequence`` rotates the base variants: (k + k // L) mod V, where
+    L = lcm(order rows, V). Any V consecutive participants k = mV .. mV + V - 1 shift by V
+    different amounts, so each of them sees each condition on a different variant, and every
+    condition is shown on every variant equally often. The extra k // L makes the variant
+    independent of the Latin-square row too: over V * L participants every (clip slot,
+    position, variant) combination occurs equally often (without it, with 8 rows and 4
+    variants, a given position would only ever show two of the variants)."""
+    cycle = math.lcm(max(n_rows, 1), n_variants)
+    return (sequence + sequence // cycle) % n_variants

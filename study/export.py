@@ -21,7 +21,8 @@ from study.results import _joined
 
 COLUMNS = [
     "study", "participant_id", "prolific_pid", "prolific_study_id", "prolific_session_id", "participant_sequence",
-    "trial_id", "order_position", "role", "clip_id", "planner", "viewpoint", "scenario", "goal", "distraction",
+    "trial_id", "order_position", "role", "clip_id", "planner", "viewpoint", "scenario", "scenario_index",
+    "goal", "distraction",
     "goal_color", "paused", "t_pause", "t_video", "guess", "correct", "score", "reaction_time_ms",
     "served_at", "answered_at", "consented_at", "completed_at",
 ]
@@ -47,7 +48,7 @@ def trial_rows(session: Session, study: Study) -> list[dict[str, Any]]:
             "prolific_study_id": person.prolific_study_id, "prolific_session_id": person.prolific_session_id,
             "participant_sequence": person.sequence, "trial_id": trial.id, "order_position": trial.position,
             "role": trial.role, "clip_id": clip.id, "planner": clip.planner, "viewpoint": clip.viewpoint,
-            "scenario": clip.scenario_name,
+            "scenario": clip.scenario_name, "scenario_index": clip.scenario_index,
             "goal": " ".join(f"{v:g}" for v in scenario.get("goal", [])),
             "distraction": " ".join(f"{v:g}" for v in scenario.get("distraction", [])),
             "goal_color": clip.goal_color, "paused": trial.paused, "t_pause": trial.t_pause,

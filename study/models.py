@@ -49,8 +49,8 @@ class Clip(SQLModel, table=True):
     role: str = Field(max_length=16)  # main, practice, attention
     planner: str = Field(max_length=32)
     viewpoint: str = Field(max_length=64)
-    repetition: int = 0
-    scenario_index: int = -1
+    repetition: int = 0  # take: tells apart clips of one condition on one variant (0 unless repetitions > variants)
+    scenario_index: int = -1  # which [[design.scenarios]] variant (-1: practice, attention)
     scenario_name: str = ""
     scenario_json: str = Field(sa_column=Column(Text, nullable=False))
     goal_color: str = Field(max_length=16)

@@ -1,5 +1,5 @@
-"""What the researcher sees: per-condition aggregates (the paper's Fig. 7), per-participant
-summaries and progress. Practice trials are never counted; participants who missed the
+"""What the researcher sees: per-condition aggregates (the paper's Fig. 7), the same per
+condition and scenario variant, per-participant summaries and progress. Practice trials are never counted; participants who missed the
 attention check are left out of the aggregates when the study says so."""
 
 from __future__ import annotations
@@ -57,6 +57,23 @@ def results(session: Session, study: Study) -> dict[str, Any]:
                        and c.planner == planner and c.viewpoint == viewpoint and person.id not in excluded]
             conditions.append({"planner": planner, "viewpoint": viewpoint, **summarize(scores).to_dict(),
                                "accuracy": sum(correct) / len(correct) if correct else None})
+    # Per condition and scenario variant: the counterbalancing shows every condition on every
+    # variant equally often across participants, so these cells say how much the scene matters.
+    names = [spec.name or f"scenario-{i}" for i, spec in enumerate(definition.scenarios)]
+    cells: dict[tuple[str, str, int], tuple[list, list]] = {}
+    for t, c, person in rows:
+        if t.role == "main" and t.answered_at is not None and person.id not in excluded:
+            scores, correct = cells.setdefault((c.planner, c.viewpoint, c.scenario_index), ([], []))
+            scores.append(t.score)
+            correct.append(float(t.correct))
+    condition_variants = []
+    for planner in definition.planners:
+        for viewpoint in definition.viewpoints:
+            for index, name in enumerate(names):
+                scores, correct = cells.get((planner, viewpoint, index), ([], []))
+                condition_variants.append({"planner": planner, "viewpoint": viewpoint, "scenario_index": index,
+                                           "scenario": name, **summarize(scores).to_dict(),
+                                           "accuracy": sum(correct) / len(correct) if correct else None})
     people = []
     for pid, p in participants.items():
         scores = p.pop("scores")
@@ -67,7 +84,8 @@ def results(session: Session, study: Study) -> dict[str, Any]:
     return {
         "study": study.slug, "title": study.title,
         "planners": list(definition.planners), "viewpoints": list(definition.viewpoints),
-        "conditions": conditions, "participants": people,
+        "scenarios": names, "conditions": conditions, "condition_variants": condition_variants,
+        "participants": people,
         "progress": {
             "participants": len(people), "consented": sum(p["consented"] for p in people),
             "completed": sum(p["completed"] for p in people),

@@ -68,14 +68,19 @@ def _trials(session: Session, participant: Participant) -> list[Trial]:
 
 # ---------------------------------------------------------------------- sessions
 def _presentation(session: Session, study: Study, sequence: int) -> list[Clip]:
+    """The clips participant number ``sequence`` sees, in order: the practice clip, then this
+    participant's study clips (each condition on the scenario variant the counterbalancing
+    gives it, ``StudyDefinition.participant_clips``) in the order of ``study_order``, with the
+    attention check among them. Conditions whose clips are not built are left out."""
     definition = definition_of(study)
     clips = active_clips(session, study)
-    planner_rank = {p: i for i, p in enumerate(definition.planners)}
-    view_rank = {v: i for i, v in enumerate(definition.viewpoints)}
-    main = sorted((c for c in clips if c.role == "main"),
-                  key=lambda c: (planner_rank.get(c.planner, 99), view_rank.get(c.viewpoint, 99), c.repetition))
-    if not main:
+    built = {(c.planner, c.viewpoint, c.repetition, c.scenario_index): c for c in clips if c.role == "main"}
+    if not built:
         raise ServiceError("conflict", f"study {study.slug!r} has no clips yet; the researcher must run `legible clips build`")
+    main = [built[key] for key in definition.participant_clips(sequence) if key in built]
+    if not main:
+        raise ServiceError("conflict", f"study {study.slug!r} has no clips for its current design; the researcher "
+                                       "must run `legible clips build`")
     order = [main[i] for i in study_order(len(main), sequence, definition.ordering, definition.seed)]
     attention = next((c for c in clips if c.role == "attention"), None)
     if attention is not None:

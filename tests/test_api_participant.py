@@ -99,6 +99,30 @@ def test_whole_session_scores_on_the_server(client):
     assert r.status_code == 409
 
 
+def test_sessions_counterbalance_scenario_variants(client):
+    """Each participant sees each condition once, each variant twice; any 4 participants in a
+    row see every condition on every variant; the stored order is the design's (clip ids)."""
+    from study.design import study_order
+
+    study = fast_study()
+    pids = [start(client)["participant_id"] for _ in range(4)]
+    per_condition = {}
+    with Session(client.engine) as s:
+        for pid in pids:
+            person = s.get(Participant, pid)
+            clips = [s.get(Clip, cid) for cid in json.loads(person.order_json)]
+            main = [c for c in clips if c.role == "main"]
+            assert [c.role for c in clips] == ["practice"] + ["main"] * 4 + ["attention"] + ["main"] * 4
+            assert sorted((c.planner, c.viewpoint) for c in main) == sorted(study.conditions)
+            assert sorted(c.scenario_index for c in main) == [0, 0, 1, 1, 2, 2, 3, 3]
+            design = study.participant_clips(person.sequence)
+            order = study_order(len(design), person.sequence, study.ordering, study.seed)
+            assert [(c.planner, c.viewpoint, c.repetition, c.scenario_index) for c in main] == [design[i] for i in order]
+            for c in main:
+                per_condition.setdefault(c.condition, []).append(c.scenario_index)
+    assert len(per_condition) == 8 and all(sorted(v) == [0, 1, 2, 3] for v in per_condition.values())
+
+
 def test_resume_by_participant_id_and_by_prolific_id(client):
     a = start(client)
     assert start(client, participant_id=a["participant_id"])["participant_id"] == a["participant_id"]

@@ -97,6 +97,22 @@ def test_results_match_the_stored_scores(client):
     assert people[bad]["attention_passed"] is False and people[bad]["excluded"] is True
     assert all(people[p]["attention_passed"] and not people[p]["excluded"] for p in good)
     assert result["missing_planners"] == []
+    # Counterbalanced: the first 4 participants saw every condition on every scenario variant once.
+    names = result["scenarios"]
+    assert names == ["on-the-way", "on-the-way-mirrored", "on-the-way-swapped", "on-the-way-mirrored-swapped"]
+    with Session(client.engine) as session:
+        seen = {}
+        for t, c in session.exec(select(Trial, Clip).join(Clip, Clip.id == Trial.clip_id).where(Trial.role == "main")):
+            seen.setdefault((c.planner, c.viewpoint), []).append(c.scenario_index)
+    assert len(seen) == 8 and all(sorted(v) == [0, 1, 2, 3] for v in seen.values())
+    cells = result["condition_variants"]
+    assert len(cells) == 8 * 4 and all(cell["scenario"] == names[cell["scenario_index"]] for cell in cells)
+    for cond in result["conditions"]:  # the 3 included participants, split over the variants
+        mine = [c for c in cells if (c["planner"], c["viewpoint"]) == (cond["planner"], cond["viewpoint"])]
+        assert sum(c["n"] for c in mine) == cond["n"] == 3 and max(c["n"] for c in mine) == 1
+        scores = [t.score for t, c in rows if t.role == "main" and t.participant_id in good
+                  and (c.planner, c.viewpoint) == (cond["planner"], cond["viewpoint"])]
+        assert sum(c["mean"] for c in mine if c["n"]) == pytest.approx(sum(scores))
     studies = client.get("/api/researcher/studies", headers=AUTH).json()
     assert [s["slug"] for s in studies] == ["paper", "pilot"] and studies[1]["participants"] == 0
 
@@ -115,6 +131,7 @@ def test_csv_export_parses_and_matches_the_database(client):
             trial = s.get(Trial, row["trial_id"])
             clip = s.get(Clip, trial.clip_id)
             assert row["clip_id"] == clip.id and row["planner"] == clip.planner and row["viewpoint"] == clip.viewpoint
+            assert row["scenario"] == clip.scenario_name and int(row["scenario_index"]) == clip.scenario_index
             assert float(row["score"]) == pytest.approx(trial.score)
             assert float(row["t_pause"]) == pytest.approx(trial.t_pause) and float(row["t_video"]) == trial.t_video
             assert row["guess"] == trial.guess and row["correct"] == str(int(trial.correct))
@@ -124,13 +141,16 @@ def test_csv_export_parses_and_matches_the_database(client):
     assert pids == {"'-danger", ""}  # neutralised for spreadsheets
     data = client.get("/api/researcher/studies/paper/export.json", headers=AUTH).json()
     assert len(data["trials"]) == 20 and data["definition"]["slug"] == "paper"
+    assert len(data["results"]["condition_variants"]) == 32
     assert {t["trial_id"] for t in data["trials"]} == {row["trial_id"] for row in rows}
     assert data["results"]["progress"]["completed"] == 2
 
 
 def test_researcher_clip_list_has_the_truth(client):
     clips = client.get("/api/researcher/studies/paper/clips", headers=AUTH).json()
-    assert len(clips) == 10 and {c["role"] for c in clips} == {"main", "practice", "attention"}
+    assert len(clips) == 34 and {c["role"] for c in clips} == {"main", "practice", "attention"}
+    assert {(c["planner"], c["viewpoint"], c["scenario_index"]) for c in clips if c["role"] == "main"} == {
+        (p, v, i) for p in ("expert", "bc", "sac", "rlmix") for v in ("side", "top") for i in range(4)}
     assert all(c["goal_color"] in ("blue", "orange") for c in clips)
     assert client.get("/api/researcher/studies/nothere/results", headers=AUTH).status_code == 404
 

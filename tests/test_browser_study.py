@@ -37,7 +37,7 @@ def test_participant_session_in_chromium(tmp_path):
             page.goto(f"{base}/?PROLIFIC_PID=browser1&STUDY_ID=S1&SESSION_ID=T1")
             page.click("#consent-yes")
             page.click("#instructions-ok")
-            total = 6  # practice + 4 study clips + attention check
+            total = 6  # practice + 4 study trials (2 planners x 2 viewpoints, of 16 study clips) + attention check
             for k in range(total):
                 if k == 3:
                     page.reload()  # resumes at the first unanswered trial, without the instructions
@@ -78,6 +78,10 @@ def test_participant_session_in_chromium(tmp_path):
         trials = list(s.exec(select(Trial).where(Trial.participant_id == person.id).order_by(Trial.position)))
         assert len(trials) == total and all(t.answered_at is not None for t in trials)
         assert [t.role for t in trials][0] == "practice" and sum(t.role == "attention" for t in trials) == 1
+        main = [s.get(Clip, t.clip_id) for t in trials if t.role == "main"]
+        # Each condition once, each on a different one of the 4 scenario variants.
+        assert sorted((c.planner, c.viewpoint) for c in main) == sorted(study.conditions)
+        assert sorted(c.scenario_index for c in main) == [0, 1, 2, 3]
         for k, trial in enumerate(trials):
             clip = s.get(Clip, trial.clip_id)
             assert trial.guess == ("blue" if k % 2 else "orange")

@@ -26,11 +26,19 @@ def built(tmp_path_factory):
 
 def test_every_clip_is_rendered_under_an_opaque_id(built):
     engine, study, root, report = built
-    assert len(report.built) == len(clip_specs(study)) == 2 * 2 + 2 and not report.missing
+    # Every condition (2 planners x 2 viewpoints) on every one of the 4 scenario variants, plus
+    # the practice clip and the attention check.
+    assert len(report.built) == len(clip_specs(study)) == 2 * 2 * 4 + 2 and not report.missing
     with Session(engine) as session:
         clips = list(session.exec(select(Clip)))
     assert {c.role for c in clips} == {"main", "practice", "attention"}
-    assert {(c.planner, c.viewpoint) for c in clips if c.role == "main"} == set(study.conditions)
+    assert sorted((c.planner, c.viewpoint, c.scenario_index) for c in clips if c.role == "main") == sorted(
+        (p, v, i) for p, v in study.conditions for i in range(4))
+    names = [s.name for s in study.scenarios]
+    for clip in clips:
+        if clip.role == "main":
+            assert clip.scenario_name == names[clip.scenario_index]
+            assert json.loads(clip.scenario_json) == study.scenarios[clip.scenario_index].scenario(clip.viewpoint).to_dict()
     for clip in clips:
         assert clip.filename == f"{clip.id}.mp4" and len(clip.id) == 16
         name = clip.filename.lower().encode()
@@ -66,7 +74,7 @@ def test_missing_planner_is_named_with_the_command_that_produces_it(tmp_path, mo
     study = fast_study(planners=("expert", "sac"), viewpoints=("side",), practice=None, attention=None)
     seen = []
     report = build_catalogue(engine, study, tmp_path / "clips", on_missing=seen.append)
-    assert list(report.missing) == ["sac"] and len(report.built) == 1
+    assert list(report.missing) == ["sac"] and len(report.built) == 4  # expert/side on the 4 variants
     assert "legible train sac" in report.missing["sac"] and "sac.zip" in report.missing["sac"]
     assert seen[0].planner == "sac" and "legible train sac" in seen[0].hint
     assert catalogue.missing_planners(study) == {"sac": report.missing["sac"]}

@@ -8,35 +8,103 @@ import pytest
 
 from study import scoring
 from study.definition import StudyDefinitionError, load_study, parse_study, study_from_dict
-from study.design import insert_attention, study_order, williams_rows
+from study.design import base_variants, insert_attention, order_rows, study_order, variant_shift, williams_rows
 from study.export import safe_cell
 
 
-def test_default_study_is_the_papers_eight_clip_study():
+def test_default_study_is_the_papers_eight_trial_study():
     study = load_study()
     assert study.conditions == [(p, v) for p in ("expert", "bc", "sac", "rlmix") for v in ("side", "top")]
-    assert len(study.main_clips()) == 8
+    # Every condition on every one of the 4 scenario variants; 8 trials per participant.
+    assert len(study.main_clips()) == 32 and len(set(study.main_clips())) == 32
+    assert {(p, v, i) for p, v, _, i in study.main_clips()} == {(p, v, i) for p, v in study.conditions for i in range(4)}
+    assert all(len(study.participant_clips(k)) == 8 for k in range(10))
     assert study.practice is not None and study.attention is not None
     assert {q.id for q in study.questionnaire} == {"age_band", "robot_familiarity"}
     assert study_from_dict(study.to_dict()) == study
 
 
-def test_default_scenarios_never_give_the_answer_away():
+@pytest.mark.parametrize("k", range(8))
+def test_default_scenarios_never_give_the_answer_away(k):
     study = load_study()
-    scenes = [study.scenarios[i].scenario(v) for _, v, _, i in study.main_clips()]
-    # The goal is the far object in some clips and the near one in others, left in some, right in others.
+    seen = study.participant_clips(k)
+    scenes = [study.scenarios[i].scenario(v) for _, v, _, i in seen]
+    # Within one participant the goal is the far object in half the trials and the near one in
+    # the other half, left in half, right in half.
     far = [s.goal[0] > s.distraction[0] for s in scenes]
     left = [s.goal[1] > 0 for s in scenes]
-    assert 0 < sum(far) < len(scenes) and 0 < sum(left) < len(scenes)
-    # Per viewpoint, every variant appears once.
+    assert sum(far) == sum(left) == len(scenes) // 2
+    # Each variant exactly twice; per viewpoint, every variant once; per planner, two different ones.
+    assert sorted(i for *_, i in seen) == [0, 0, 1, 1, 2, 2, 3, 3]
     for view in study.viewpoints:
-        assert sorted(i for _, v, _, i in study.main_clips() if v == view) == [0, 1, 2, 3]
+        assert sorted(i for _, v, _, i in seen if v == view) == [0, 1, 2, 3]
+    for planner in study.planners:
+        assert len({i for p, _, _, i in seen if p == planner}) == 2
     # The base case is the hard one: the distraction lies on the straight path to the goal.
     start = np.array([0.3, 0.0])
     goal, distraction = np.array(study.scenarios[0].goal[:2]), np.array(study.scenarios[0].distraction[:2])
     direction = (goal - start) / np.linalg.norm(goal - start)
     offset = distraction - start
     assert abs(offset[0] * direction[1] - offset[1] * direction[0]) < 0.005
+
+
+def test_default_design_counterbalances_variants_across_participants():
+    study = load_study()
+    # Any 4 consecutive participants (k = 4m .. 4m + 3) see every condition on every variant once.
+    for m in range(12):
+        for p, v in study.conditions:
+            got = sorted(i for k in range(4 * m, 4 * m + 4) for pp, vv, _, i in study.participant_clips(k)
+                         if (pp, vv) == (p, v))
+            assert got == [0, 1, 2, 3], (m, p, v)
+    # Over one full cycle (4 variants x 8 Latin-square rows = 32 participants), with the order
+    # applied, every (condition, position, variant) occurs equally often: the variant is tied
+    # neither to the condition nor to the position in the sequence.
+    counts, position_variant = {}, {}
+    for k in range(32):
+        clips = study.participant_clips(k)
+        for position, slot in enumerate(study_order(len(clips), k, study.ordering, study.seed)):
+            p, v, _, i = clips[slot]
+            counts[(p, v, position, i)] = counts.get((p, v, position, i), 0) + 1
+            position_variant[(position, i)] = position_variant.get((position, i), 0) + 1
+    assert set(position_variant.values()) == {8} and len(position_variant) == 8 * 4
+    assert len(counts) == 8 * 8 * 4 and set(counts.values()) == {1}
+    # The catalogue holds exactly the clips participants get.
+    assert {c for k in range(32) for c in study.participant_clips(k)} == set(study.main_clips())
+
+
+@pytest.mark.parametrize("planners, viewpoints, repetitions, variants", [
+    (4, 2, 1, 4), (2, 2, 1, 4), (1, 1, 1, 4), (3, 1, 1, 2), (4, 2, 2, 4), (3, 2, 3, 4), (2, 1, 5, 3), (5, 3, 2, 4),
+    (1, 2, 1, 1), (2, 2, 3, 2)])
+def test_variant_assignment_is_balanced(planners, viewpoints, repetitions, variants):
+    n = planners * viewpoints * repetitions
+    base = base_variants(planners, viewpoints, repetitions, variants)
+    assert len(base) == n
+    rows = order_rows(n, "latin_square")
+    for k in range(3 * variants * rows):
+        chosen = [(b + variant_shift(k, variants, rows)) % variants for b in base]
+        # Within a participant: variant counts differ by at most one ...
+        counts = [chosen.count(v) for v in range(variants)]
+        assert max(counts) - min(counts) <= 1
+        # ... and the repetitions of one condition differ while there are variants enough.
+        for c in range(planners * viewpoints):
+            reps = chosen[c * repetitions:(c + 1) * repetitions]
+            assert len(set(reps)) == min(repetitions, variants)
+    # Across participants: every block of V consecutive participants puts each slot on each variant once.
+    for m in range(2 * rows):
+        for slot, b in enumerate(base):
+            got = sorted((b + variant_shift(k, variants, rows)) % variants for k in range(m * variants, (m + 1) * variants))
+            assert got == list(range(variants)), (m, slot)
+
+
+def test_repetitions_beyond_the_variants_get_second_takes():
+    study = replace(load_study(), repetitions=5)
+    for k in range(4):
+        seen = study.participant_clips(k)
+        assert len(seen) == 40 and len(set(seen)) == 40  # never the same clip twice
+        for p, v in study.conditions:
+            variants = [i for pp, vv, _, i in seen if (pp, vv) == (p, v)]
+            assert set(variants) == {0, 1, 2, 3} and max(variants.count(i) for i in range(4)) == 2
+    assert len(study.main_clips()) == 8 * 4 * 2  # two takes of each condition on each variant
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 8])

@@ -37,7 +37,8 @@ def study_results(slug: Slug, db: DB):
 def study_clips(slug: Slug, db: DB):
     study = service.get_study(db, slug)
     return [{"clip_id": c.id, "role": c.role, "planner": c.planner, "viewpoint": c.viewpoint,
-             "scenario": c.scenario_name, "scenario_detail": json.loads(c.scenario_json), "goal_color": c.goal_color,
+             "scenario": c.scenario_name, "scenario_index": c.scenario_index, "take": c.repetition,
+             "scenario_detail": json.loads(c.scenario_json), "goal_color": c.goal_color,
              "distraction_color": c.distraction_color, "duration": c.duration, "planner_success": c.planner_success}
             for c in service.active_clips(db, study)]
 
