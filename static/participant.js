@@ -1,6 +1,13 @@
 // The participant's page: consent -> instructions -> trials -> questionnaire -> completion.
+
 // The server keeps all state, so a reload resumes where the participant left off.
 "use strict";
+
+// Study texts come from TOML, wrapped at ~100 columns: a blank line starts a paragraph, a single
+// line break is just wrapping (the page shows the text with white-space: pre-line).
+function prose(text) {
+  return (text || "").trim().split(/\n\s*\n/).map((p) => p.replace(/\s*\n\s*/g, " ")).join("\n\n");
+}
 
 const slug = decodeURIComponent(location.pathname.split("/").filter(Boolean)[1] || "");
 const query = new URLSearchParams(location.search);
@@ -42,9 +49,9 @@ async function start() {
   const info = await api("GET", `/api/studies/${encodeURIComponent(slug)}`);
   document.title = info.title;
   $("title").textContent = info.title;
-  $("consent-text").textContent = info.consent;
-  $("instructions-text").textContent = info.instructions;
-  $("end-text").textContent = info.end_text;
+  $("consent-text").textContent = prose(info.consent);
+  $("instructions-text").textContent = prose(info.instructions);
+  $("end-text").textContent = prose(info.end_text);
   buildQuestions(info.questionnaire);
   const body = { participant_id: localStorage.getItem(storeKey) || null };
   for (const key of ["PROLIFIC_PID", "STUDY_ID", "SESSION_ID"]) if (query.get(key)) body[key] = query.get(key);
@@ -184,7 +191,7 @@ async function finish() {
 function done(result) {
   show("done");
   $("code").textContent = result.completion_code;
-  if (result.end_text) $("end-text").textContent = result.end_text;
+  if (result.end_text) $("end-text").textContent = prose(result.end_text);
   if (result.redirect_url) {
     $("redirect-note").hidden = false;
     setTimeout(() => { location.href = result.redirect_url; }, 1500);
