@@ -148,13 +148,25 @@ def register(app: typer.Typer) -> None:
         steps: int = typer.Option(200_000, help="environment steps in total"),
         out: Path = typer.Option(None, "--out", "-o", help="output folder (default data/sac/seedN)"),
         resume: bool = typer.Option(False, help="continue from the checkpoint in the output folder"),
+        learning_rate: float = typer.Option(3e-3, help="Adam learning rate (Table I: 3e-3)"),
+        torque_scale: float = typer.Option(1.0, help="fraction of the effort limits an action of 1 commands"),
+        start_noise: float = typer.Option(0.0, help="uniform noise (rad) on the start pose per joint"),
+        eval_every: int = typer.Option(5_000, help="steps between learning-curve evaluations"),
     ) -> None:
-        """Soft actor-critic on LegibleReach-v0 (paper Table I)."""
+        """Soft actor-critic on LegibleReach-v0 (paper Table I; the options are for ablations)."""
+        from dataclasses import replace
+
         try:
-            from planners.sac import train_sac
+            from planners.sac import SACConfig, train_sac
+            from robot.env import EnvConfig
         except ImportError as err:
             _fail(f"SAC training is not available: {err}")
-        path = train_sac(seed=seed, steps=steps, out_dir=out, resume=resume)
+        try:
+            env = EnvConfig(torque_scale=torque_scale, start_noise=start_noise)
+            config = replace(SACConfig(), learning_rate=learning_rate, eval_every=eval_every, env=env)
+        except ValueError as err:
+            raise typer.BadParameter(str(err)) from None
+        path = train_sac(seed=seed, steps=steps, out_dir=out, resume=resume, config=config)
         console.print(f"[green]wrote[/] {path}")
 
     @train.command("curves")

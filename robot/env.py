@@ -5,7 +5,8 @@ Each episode samples a goal, a distraction (the paper's ranges, ``ScenarioSampli
 viewpoint (side or top by default); ``reset(options={"scenario": ...})`` fixes them instead.
 
 Action (``control_mode="torque"``, the default; Box(-1, 1, (6,))):
-    joint torques as fractions of UFACTORY's effort limits (50, 50, 32, 32, 32, 20) N m,
+    joint torques as fractions of UFACTORY's effort limits (50, 50, 32, 32, 32, 20) N m
+    (times ``torque_scale``, 1 by default),
     held for ``frame_skip`` = 20 physics steps of 2 ms (25 Hz), 100 actions per episode (4 s).
 Action (``control_mode="position"``; Box(joint lower, joint upper, (6,))):
     joint targets in radians, tracked by position servos (the same actuators with PD gains,
@@ -64,6 +65,8 @@ class EnvConfig:
     paper_success_tolerance: float = 0.1
     terminate_on_success: bool = False
     velocity_scale: float = 0.1
+    # Torque actions of +-1 command torque_scale x the effort limits (1 = the full range).
+    torque_scale: float = 1.0
     start_qpos: tuple[float, ...] = tuple(START_QPOS)
     start_noise: float = 0.0  # rad, uniform per joint around start_qpos
     position_kp: tuple[float, ...] = (600.0, 600.0, 400.0, 200.0, 150.0, 60.0)
@@ -76,6 +79,8 @@ class EnvConfig:
             raise ValueError(f"control_mode must be 'torque' or 'position', got {self.control_mode!r}")
         if self.frame_skip < 1 or self.max_steps < 1:
             raise ValueError("frame_skip and max_steps must be positive")
+        if not 0 < self.torque_scale <= 1:
+            raise ValueError(f"torque_scale must lie in (0, 1], got {self.torque_scale}")
 
 
 def default_config(**overrides: Any) -> EnvConfig:
@@ -122,6 +127,7 @@ class LegibleReachEnv(gym.Env):
     def _configure_actuators(self) -> None:
         m = self.model
         if self.config.control_mode == "torque":
+            m.actuator_gear[:, 0] = EFFORT_LIMITS * self.config.torque_scale
             return
         kp, kv = np.asarray(self.config.position_kp), np.asarray(self.config.position_kv)
         m.actuator_gear[:, 0] = 1.0

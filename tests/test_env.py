@@ -93,3 +93,12 @@ def test_bad_configuration_is_refused():
     env = LegibleReachEnv()
     with pytest.raises(RuntimeError):
         env.step(np.zeros(6))
+
+
+def test_torque_scale_scales_the_effort_limits():
+    from robot.model import EFFORT_LIMITS
+
+    env = LegibleReachEnv(torque_scale=0.5)
+    np.testing.assert_allclose(env.model.actuator_gear[:, 0], 0.5 * EFFORT_LIMITS)
+    with pytest.raises(ValueError, match="torque_scale"):
+        LegibleReachEnv(torque_scale=0)
