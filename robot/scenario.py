@@ -28,6 +28,12 @@ class ScenarioSampling:
     mirror_probability: float = 0.5
     # Objects closer than this on the table are resampled (they would overlap).
     min_separation: float = 0.06
+    # Scenes where the goal lies within this distance of the distraction *as the observer sees
+    # them* are resampled. With the paper's ranges, 36% of side-view scenes put the goal inside
+    # the distraction's beta_1 = 0.1 m band (only x differs in the side view), and there Eq. 1
+    # pays the arm to stay away from the goal: success is not what the reward wants. None keeps
+    # the paper's sampling.
+    min_projected_separation: float | None = 0.1
 
 
 @dataclass(frozen=True)
@@ -104,14 +110,19 @@ def sample_scenario(rng: np.random.Generator, sampling: ScenarioSampling = Scena
         r = sampling.half_range
         return np.array([sampling.x_scale * rng.uniform(-r, r), rng.uniform(-r, r), 0.0])
 
+    fixed_viewpoint = viewpoint
     while True:
-        goal = np.asarray(sampling.goal_nominal) + jitter()
-        distraction = np.asarray(sampling.distraction_nominal) + jitter()
-        if np.linalg.norm(goal[:2] - distraction[:2]) >= sampling.min_separation:
-            break
-    if viewpoint is None:
-        viewpoint = sample_viewpoint(rng, sampling.viewpoints)
-    scenario = Scenario(tuple(goal), tuple(distraction), viewpoint, seed)
-    if rng.uniform() < sampling.mirror_probability:
-        scenario = scenario.mirrored()
-    return scenario
+        while True:
+            goal = np.asarray(sampling.goal_nominal) + jitter()
+            distraction = np.asarray(sampling.distraction_nominal) + jitter()
+            if np.linalg.norm(goal[:2] - distraction[:2]) >= sampling.min_separation:
+                break
+        viewpoint = fixed_viewpoint or sample_viewpoint(rng, sampling.viewpoints)
+        scenario = Scenario(tuple(goal), tuple(distraction), viewpoint, seed)
+        if rng.uniform() < sampling.mirror_probability:
+            scenario = scenario.mirrored()
+        # Checked after the whole draw, so that accepted scenes are the ones the earlier
+        # sampler drew for the same seed.
+        if (sampling.min_projected_separation is None
+                or viewpoint.projected_distance(goal, distraction) >= sampling.min_projected_separation):
+            return scenario

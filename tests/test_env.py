@@ -48,7 +48,7 @@ def test_reset_is_seeded_and_options_fix_the_scenario():
 def test_sampling_stays_in_the_papers_ranges():
     from robot.scenario import ScenarioSampling
 
-    env = LegibleReachEnv(sampling=ScenarioSampling(mirror_probability=0.0))
+    env = LegibleReachEnv(sampling=ScenarioSampling(mirror_probability=0.0, min_projected_separation=None))
     for seed in range(200):
         env.reset(seed=seed)
         g, d = np.array(env.scenario.goal), np.array(env.scenario.distraction)
@@ -102,3 +102,20 @@ def test_torque_scale_scales_the_effort_limits():
     np.testing.assert_allclose(env.model.actuator_gear[:, 0], 0.5 * EFFORT_LIMITS)
     with pytest.raises(ValueError, match="torque_scale"):
         LegibleReachEnv(torque_scale=0)
+
+
+def test_goal_never_lies_inside_the_distractions_band_as_the_observer_sees_it():
+    """With the paper's ranges a third of side-view scenes would put the goal within beta_1 of
+    the distraction in the projected plane, where Eq. 1 rewards staying away from the goal."""
+    from robot.scenario import ScenarioSampling, sample_scenario
+
+    paper = ScenarioSampling(min_projected_separation=None)
+    rng = np.random.default_rng(0)
+    side = Viewpoint.preset("side")
+    overlapping = np.mean([
+        side.projected_distance(np.array(s.goal), np.array(s.distraction)) < 0.1
+        for s in (sample_scenario(rng, paper, viewpoint=side) for _ in range(2000))])
+    assert 0.3 < overlapping < 0.42  # analytically 1 - 0.8^2 = 0.36
+    for seed in range(300):
+        s = Scenario.sample(seed)
+        assert s.viewpoint.projected_distance(np.array(s.goal), np.array(s.distraction)) >= 0.1
