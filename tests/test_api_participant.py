@@ -6,26 +6,18 @@ import pytest
 from fastapi.testclient import TestClient
 from sqlmodel import Session, select
 
-from app.api import Settings, create_app
+from app.api import create_app
 from study.models import Clip, Participant, Trial
-from study.testing import drop_schema, catalogue_without_videos, fast_study, new_schema, postgres_unavailable, POSTGRES_URL
+from study.testing import catalogue_without_videos, fast_study
 
 TOKEN = "test-token-123"
 CONDITION_WORDS = ["expert", "bc", "sac", "rlmix", "straight", "side", "top", "goal", "distraction", "planner",
                    "viewpoint", "attention"]
 
 
-@pytest.fixture(params=["sqlite", "postgresql"])
-def client(request, tmp_path):
-    schema = None
-    if request.param == "postgresql":
-        reason = postgres_unavailable()
-        if reason:
-            pytest.skip(reason)
-        schema = new_schema()
-        settings = Settings(data_dir=tmp_path, database_url=POSTGRES_URL, database_schema=schema, token=TOKEN)
-    else:
-        settings = Settings(data_dir=tmp_path, database_url=f"sqlite:///{tmp_path / 'study.db'}", token=TOKEN)
+@pytest.fixture
+def client(api_settings_for):
+    settings = api_settings_for(TOKEN)
     app = create_app(settings)
     study = fast_study(completion_url="https://app.prolific.com/submissions/complete?cc={code}",
                        completion_code="C0DE42")
@@ -34,8 +26,6 @@ def client(request, tmp_path):
         c.engine = app.state.engine
         yield c
     app.state.engine.dispose()
-    if schema:
-        drop_schema(schema)
 
 
 def start(client, **body):

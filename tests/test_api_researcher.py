@@ -14,23 +14,15 @@ from app.api.settings import TOKEN_ENV
 from study.export import COLUMNS
 from study.models import Clip, Trial
 from study.scoring import summarize
-from study.testing import drop_schema, catalogue_without_videos, fast_study, new_schema, postgres_unavailable, POSTGRES_URL
+from study.testing import catalogue_without_videos, fast_study
 
 TOKEN = "researcher-secret"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 
 
-@pytest.fixture(params=["sqlite", "postgresql"])
-def client(request, tmp_path):
-    schema = None
-    if request.param == "postgresql":
-        reason = postgres_unavailable()
-        if reason:
-            pytest.skip(reason)
-        schema = new_schema()
-        settings = Settings(data_dir=tmp_path, database_url=POSTGRES_URL, database_schema=schema, token=TOKEN)
-    else:
-        settings = Settings(data_dir=tmp_path, database_url=f"sqlite:///{tmp_path / 'study.db'}", token=TOKEN)
+@pytest.fixture
+def client(api_settings_for):
+    settings = api_settings_for(TOKEN)
     app = create_app(settings)
     catalogue_without_videos(app.state.engine, fast_study(), settings.clips_dir, duration=4.0)
     catalogue_without_videos(app.state.engine, fast_study(slug="pilot", planners=("expert",), viewpoints=("top",)),
@@ -39,8 +31,6 @@ def client(request, tmp_path):
         c.engine = app.state.engine
         yield c
     app.state.engine.dispose()
-    if schema:
-        drop_schema(schema)
 
 
 def run_participant(client, slug="paper", prolific=None, attention_right=True, seed=0):
