@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import List, Optional
 
@@ -151,6 +152,7 @@ def register(app: typer.Typer) -> None:
         learning_rate: float = typer.Option(3e-3, help="Adam learning rate (Table I: 3e-3)"),
         torque_scale: float = typer.Option(1.0, help="fraction of the effort limits an action of 1 commands"),
         start_noise: float = typer.Option(0.0, help="uniform noise (rad) on the start pose per joint"),
+        max_joint_speed: float = typer.Option(math.pi, help="motor no-load speed, rad/s (0 = ideal torque sources)"),
         eval_every: int = typer.Option(5_000, help="steps between learning-curve evaluations"),
     ) -> None:
         """Soft actor-critic on LegibleReach-v0 (paper Table I; the options are for ablations)."""
@@ -162,7 +164,8 @@ def register(app: typer.Typer) -> None:
         except ImportError as err:
             _fail(f"SAC training is not available: {err}")
         try:
-            env = EnvConfig(torque_scale=torque_scale, start_noise=start_noise)
+            env = EnvConfig(torque_scale=torque_scale, start_noise=start_noise,
+                            max_joint_speed=max_joint_speed if max_joint_speed > 0 else None)
             config = replace(SACConfig(), learning_rate=learning_rate, eval_every=eval_every, env=env)
         except ValueError as err:
             raise typer.BadParameter(str(err)) from None

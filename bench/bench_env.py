@@ -11,13 +11,13 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from robot.env import LegibleReachEnv  # noqa: E402
-from robot.model import START_QPOS, load_model  # noqa: E402
+from robot.model import START_QPOS  # noqa: E402
 
 STEPS = 3000
 
 
 def bare_physics() -> float:
-    model = load_model()
+    model = LegibleReachEnv().model  # the same actuators (motor model included) as the env's
     data = mujoco.MjData(model)
     data.qpos[:6] = START_QPOS
     rng = np.random.default_rng(0)
@@ -47,7 +47,7 @@ def environment() -> float:
 
 if __name__ == "__main__":
     best_bare, best_env = 0.0, 0.0
-    for _ in range(3):  # interleaved repeats; keep the best of each
+    for _ in range(5):  # interleaved repeats; keep the best of each
         best_bare = max(best_bare, bare_physics())
         best_env = max(best_env, environment())
     overhead = best_bare / best_env - 1

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import csv
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -211,6 +211,32 @@ def load_policy(path: str | Path = DEFAULT_POLICY):
         raise ValueError(f"SAC policy {path} is corrupt ({err}); retrain with `legible train sac --seed 0`") from err
 
 
+# The env settings a policy's behaviour depends on; sampling and reward only shape training.
+DYNAMICS_KEYS = ("frame_skip", "max_steps", "gravity_compensation", "velocity_scale", "torque_scale",
+                 "max_joint_speed", "start_qpos")
+
+
+def policy_env_config(policy_path: str | Path) -> EnvConfig:
+    """The env a policy was trained in, read from the ``config.json`` that ``train_sac`` writes
+    beside it, so that a policy always runs on the dynamics it learned. A policy without one
+    gets the defaults; a config from before the motor model (no ``max_joint_speed``) gets ideal
+    torque sources, as it was trained."""
+    import json
+
+    config_path = Path(policy_path).with_name("config.json")
+    if not config_path.exists():
+        return EnvConfig()
+    try:
+        env = json.loads(config_path.read_text()).get("env", {})
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{config_path} is not valid JSON ({err}); retrain or delete it") from err
+    dynamics = {key: env[key] for key in DYNAMICS_KEYS if key in env}
+    dynamics.setdefault("max_joint_speed", None)
+    if "start_qpos" in dynamics:
+        dynamics["start_qpos"] = tuple(dynamics["start_qpos"])
+    return replace(EnvConfig(), **dynamics)
+
+
 def tell_viewpoint(observation: np.ndarray, viewpoint: Viewpoint) -> np.ndarray:
     """The observation as if the observer stood at ``viewpoint`` (indices of robot.env)."""
     obs = observation.copy()
@@ -229,7 +255,7 @@ class SACPlanner:
                  told_viewpoint: str | None = None):
         _configure_torch(1)
         self.model = load_policy(policy_path)
-        self.env = LegibleReachEnv(env_config or EnvConfig())
+        self.env = LegibleReachEnv(env_config or policy_env_config(policy_path))
         self.told_viewpoint = told_viewpoint
 
     def _told(self, scenario: Scenario) -> Viewpoint:

@@ -6,7 +6,10 @@ viewpoint (side or top by default); ``reset(options={"scenario": ...})`` fixes t
 
 Action (``control_mode="torque"``, the default; Box(-1, 1, (6,))):
     joint torques as fractions of UFACTORY's effort limits (50, 50, 32, 32, 32, 20) N m
-    (times ``torque_scale``, 1 by default),
+    (times ``torque_scale``, 1 by default), delivered through a DC-motor torque-speed line:
+    the torque a joint gets falls linearly with its speed, to zero at ``max_joint_speed``
+    (pi rad/s, the real xArm6's 180 deg/s), so no action drives a joint faster than the real
+    arm can move (``max_joint_speed=None``: ideal torque sources, the paper's set-up),
     held for ``frame_skip`` = 20 physics steps of 2 ms (25 Hz), 100 actions per episode (4 s).
 Action (``control_mode="position"``; Box(joint lower, joint upper, (6,))):
     joint targets in radians, tracked by position servos (the same actuators with PD gains,
@@ -39,6 +42,7 @@ Episodes are truncated after ``max_steps``; with ``terminate_on_success`` they e
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -47,8 +51,8 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from robot.model import EFFORT_LIMITS, START_QPOS, forward_kinematics, joint_limits, load_model
-from robot.reward import RewardConfig, reward_terms
+from robot.model import EFFORT_LIMITS, START_QPOS, forward_kinematics, joint_limits, load_model, rotation_angle
+from robot.reward import RewardConfig, reward_from_quantities
 from robot.scenario import Scenario, ScenarioSampling, sample_scenario
 from robot.viewpoint import Viewpoint
 
@@ -67,6 +71,8 @@ class EnvConfig:
     velocity_scale: float = 0.1
     # Torque actions of +-1 command torque_scale x the effort limits (1 = the full range).
     torque_scale: float = 1.0
+    # No-load speed of the torque-speed line, rad/s; None = ideal torque sources.
+    max_joint_speed: float | None = math.pi
     start_qpos: tuple[float, ...] = tuple(START_QPOS)
     start_noise: float = 0.0  # rad, uniform per joint around start_qpos
     position_kp: tuple[float, ...] = (600.0, 600.0, 400.0, 200.0, 150.0, 60.0)
@@ -81,6 +87,8 @@ class EnvConfig:
             raise ValueError("frame_skip and max_steps must be positive")
         if not 0 < self.torque_scale <= 1:
             raise ValueError(f"torque_scale must lie in (0, 1], got {self.torque_scale}")
+        if self.max_joint_speed is not None and self.max_joint_speed <= 0:
+            raise ValueError(f"max_joint_speed must be positive or None, got {self.max_joint_speed}")
 
 
 def default_config(**overrides: Any) -> EnvConfig:
@@ -95,7 +103,8 @@ class LegibleReachEnv(gym.Env):
         self.render_mode = render_mode
         self.model = load_model(self.config.gravity_compensation)
         self.data = mujoco.MjData(self.model)
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.dt)}
+        self._dt = self.model.opt.timestep * self.config.frame_skip
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self._dt)}
         self._limits = joint_limits(self.model)
         self._configure_actuators()
         self._goal_body = self.model.body("goal").mocapid[0]
@@ -117,7 +126,7 @@ class LegibleReachEnv(gym.Env):
 
     @property
     def dt(self) -> float:
-        return self.model.opt.timestep * self.config.frame_skip
+        return self._dt
 
     @property
     def goal_orientation(self) -> np.ndarray:
@@ -127,7 +136,17 @@ class LegibleReachEnv(gym.Env):
     def _configure_actuators(self) -> None:
         m = self.model
         if self.config.control_mode == "torque":
-            m.actuator_gear[:, 0] = EFFORT_LIMITS * self.config.torque_scale
+            gear = EFFORT_LIMITS * self.config.torque_scale
+            m.actuator_gear[:, 0] = gear
+            if self.config.max_joint_speed is not None:
+                # force = ctrl - qdot / max_speed (actuator units, times gear at the joint),
+                # clamped to +-1: the full action stalls at max_joint_speed, braking is capped
+                # at the effort limit. MuJoCo's implicitfast integrator treats the term implicitly.
+                m.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
+                m.actuator_biasprm[:, :3] = 0.0
+                m.actuator_biasprm[:, 2] = -1.0 / (gear * self.config.max_joint_speed)
+                m.actuator_forcelimited[:] = 1
+                m.actuator_forcerange[:] = np.array([-1.0, 1.0])
             return
         kp, kv = np.asarray(self.config.position_kp), np.asarray(self.config.position_kv)
         m.actuator_gear[:, 0] = 1.0
@@ -160,7 +179,7 @@ class LegibleReachEnv(gym.Env):
             self.data.ctrl[:] = self.data.qpos[:6]
         mujoco.mj_forward(self.model, self.data)
         self._steps = 0
-        return self._observation(), self._info()
+        return self._observe()
 
     def _scenario_from(self, options: dict[str, Any], seed: int | None) -> Scenario:
         if "scenario" in options:
@@ -180,14 +199,15 @@ class LegibleReachEnv(gym.Env):
         action = np.asarray(action, dtype=float)
         if action.shape != (6,):
             raise ValueError(f"action must have shape (6,), got {action.shape}")
-        np.clip(action, self._action_low, self._action_high, out=self.data.ctrl)
+        ctrl = self.data.ctrl
+        np.minimum(action, self._action_high, out=ctrl)
+        np.maximum(ctrl, self._action_low, out=ctrl)
         mujoco.mj_step(self.model, self.data, nstep=self.config.frame_skip)
         self._steps += 1
-        tip, quat = self.tool_tip()
-        info = self._info(tip, quat)
+        obs, info = self._observe()
         terminated = bool(self.config.terminate_on_success and info["is_success"])
         truncated = self._steps >= self.config.max_steps
-        return self._observation(tip, quat), info["reward"], terminated, truncated, info
+        return obs, info["reward"], terminated, truncated, info
 
     # ------------------------------------------------------------------ helpers
     def tool_tip(self) -> tuple[np.ndarray, np.ndarray]:
@@ -195,28 +215,29 @@ class LegibleReachEnv(gym.Env):
         mujoco.mju_mat2Quat(self._tip_quat, self.data.site_xmat[self._tip_site])
         return self.data.site_xpos[self._tip_site].copy(), self._tip_quat.copy()
 
-    def _observation(self, tip: np.ndarray | None = None, quat: np.ndarray | None = None) -> np.ndarray:
-        if tip is None:
-            tip, quat = self.tool_tip()
-        viewpoint = self.scenario.viewpoint
+    def _observe(self) -> tuple[np.ndarray, dict[str, Any]]:
+        """Observation and info from one pass over the state: the tip pose and the projected
+        tip-to-distraction offset feed both (this runs every step, so it stays lean)."""
+        tip, quat = self.tool_tip()
         obs = self._obs_buffer
         obs[0:6] = self.data.qpos[:6]
         obs[6:12] = self.data.qvel[:6] * self.config.velocity_scale
         obs[12:15], obs[15:19] = tip, quat
-        obs[25:28] = self._goal - tip
+        to_goal = self._goal - tip
+        obs[25:28] = to_goal
         obs[28:31] = to_distraction = self._distraction - tip
-        obs[31:33] = viewpoint.project_offset(to_distraction, tip)
-        return obs.copy()
+        offset = self.scenario.viewpoint.project_offset(to_distraction, tip)
+        obs[31:33] = offset
+        d_goal = math.sqrt(float(to_goal @ to_goal))
+        info = reward_from_quantities(d_goal, math.hypot(offset[0], offset[1]),
+                                      rotation_angle(quat, self._goal_quat), float(tip[2]), self.config.reward)
+        info["is_success"] = d_goal <= self.config.success_tolerance
+        info["is_success_10cm"] = d_goal <= self.config.paper_success_tolerance
+        info["time"] = self._steps * self._dt
+        return obs.copy(), info
 
-    def _info(self, tip: np.ndarray | None = None, quat: np.ndarray | None = None) -> dict[str, Any]:
-        if tip is None:
-            tip, quat = self.tool_tip()
-        terms = reward_terms(tip, quat, self._goal, self._goal_quat, self._distraction,
-                             self.scenario.viewpoint, self.config.reward)
-        terms["is_success"] = bool(terms["d_goal"] <= self.config.success_tolerance)
-        terms["is_success_10cm"] = bool(terms["d_goal"] <= self.config.paper_success_tolerance)
-        terms["time"] = self._steps * self.dt
-        return terms
+    def _observation(self) -> np.ndarray:
+        return self._observe()[0]
 
     def render(self):
         if self.render_mode != "rgb_array":

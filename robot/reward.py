@@ -39,16 +39,24 @@ def reward_terms(tip: np.ndarray, tip_quat: np.ndarray, goal: np.ndarray, goal_q
                  distraction: np.ndarray, viewpoint: Viewpoint,
                  config: RewardConfig = RewardConfig()) -> dict[str, float]:
     dx, dy, dz = tip[0] - goal[0], tip[1] - goal[1], tip[2] - goal[2]
-    d_goal = math.sqrt(dx * dx + dy * dy + dz * dz)
-    d_distract = float(viewpoint.projected_distance(tip, distraction))
-    e_rot = rotation_angle(tip_quat, goal_quat)
-    height = float(tip[2])
-    terms = {
-        "reward_goal": -config.goal_weight * d_goal,
-        "reward_distraction": config.distraction_weight * indicator_penalty(d_distract, config.distraction_radius),
-        "reward_rotation": -config.rotation_weight * e_rot,
-        "reward_table": config.table_weight * indicator_penalty(height, config.table_height),
+    return reward_from_quantities(math.sqrt(dx * dx + dy * dy + dz * dz),
+                                  float(viewpoint.projected_distance(tip, distraction)),
+                                  rotation_angle(tip_quat, goal_quat), float(tip[2]), config)
+
+
+def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, height: float,
+                           config: RewardConfig = RewardConfig()) -> dict[str, float]:
+    """Eq. 1 from its four raw quantities (the env computes them once per step and shares
+    them with the observation)."""
+    reward_goal = -config.goal_weight * d_goal
+    reward_distraction = config.distraction_weight * indicator_penalty(d_distract, config.distraction_radius)
+    reward_rotation = -config.rotation_weight * e_rot
+    reward_table = config.table_weight * indicator_penalty(height, config.table_height)
+    return {
+        "reward_goal": reward_goal,
+        "reward_distraction": reward_distraction,
+        "reward_rotation": reward_rotation,
+        "reward_table": reward_table,
+        "reward": reward_goal + reward_distraction + reward_rotation + reward_table,
+        "d_goal": d_goal, "d_distract": d_distract, "e_rot": e_rot, "tip_height": height,
     }
-    terms["reward"] = sum(terms.values())
-    terms.update(d_goal=d_goal, d_distract=d_distract, e_rot=e_rot, tip_height=height)
-    return terms

@@ -104,6 +104,36 @@ def test_torque_scale_scales_the_effort_limits():
         LegibleReachEnv(torque_scale=0)
 
 
+def test_motor_model_caps_joint_speed_near_the_real_arms_limit():
+    """Full torque on every joint for 1 s: ideal torque sources spin joints far past the real
+    xArm6's 180 deg/s; the torque-speed line holds them near it without slowing the start much."""
+    def peak_speed(env: LegibleReachEnv) -> tuple[float, float]:
+        env.reset(seed=0)
+        peak, first_step = 0.0, None
+        for i in range(25):
+            env.step(np.ones(6) if i < 12 else -np.ones(6))
+            peak = max(peak, float(np.abs(env.data.qvel[:6]).max()))
+            first_step = first_step if first_step is not None else float(np.abs(env.data.qvel[0]))
+        return peak, first_step
+
+    ideal_peak, _ = peak_speed(LegibleReachEnv(max_joint_speed=None))
+    limited_peak, first = peak_speed(LegibleReachEnv())
+    assert ideal_peak > 10.0
+    assert np.pi * 0.9 < limited_peak < np.pi * 1.15
+    assert first > 0.8 * np.pi  # 90% of the speed within one 40 ms action
+    with pytest.raises(ValueError, match="max_joint_speed"):
+        LegibleReachEnv(max_joint_speed=0)
+
+
+def test_zero_action_holds_the_start_pose_with_the_motor_model():
+    env = LegibleReachEnv()
+    env.reset(seed=0)
+    start = env.data.qpos[:6].copy()
+    for _ in range(25):
+        env.step(np.zeros(6))
+    assert np.abs(env.data.qpos[:6] - start).max() < 1e-6
+
+
 def test_goal_never_lies_inside_the_distractions_band_as_the_observer_sees_it():
     """With the paper's ranges a third of side-view scenes would put the goal within beta_1 of
     the distraction in the projected plane, where Eq. 1 rewards staying away from the goal."""

@@ -63,6 +63,28 @@ def test_told_viewpoint_rewrites_only_the_view_dependent_observation():
     np.testing.assert_allclose(told[31:], env._observation()[31:], atol=1e-6)
 
 
+def test_planner_runs_the_policy_on_the_dynamics_it_was_trained_in(trained, tmp_path):
+    import json
+    import shutil
+
+    from planners.sac import policy_env_config
+
+    out, policy = trained
+    assert policy_env_config(policy).max_joint_speed == pytest.approx(np.pi)
+    old = tmp_path / "old"
+    old.mkdir()
+    shutil.copy(policy, old / "policy.zip")
+    config = json.loads((out / "config.json").read_text())
+    del config["env"]["max_joint_speed"]  # written before the motor model existed
+    config["env"]["torque_scale"] = 0.5
+    (old / "config.json").write_text(json.dumps(config))
+    planner = SACPlanner(policy_path=old / "policy.zip")
+    assert planner.env.config.max_joint_speed is None and planner.env.config.torque_scale == 0.5
+    (old / "config.json").write_text("{not json")
+    with pytest.raises(ValueError, match="config.json"):
+        policy_env_config(old / "policy.zip")
+
+
 def test_missing_or_corrupt_policy_is_explained(tmp_path):
     with pytest.raises(FileNotFoundError, match="legible train sac"):
         load_policy(tmp_path / "absent.zip")
