@@ -14,13 +14,13 @@ Policy = Callable[[np.ndarray, int], np.ndarray]
 
 
 def rollout(env: LegibleReachEnv, policy: Policy, scenario: Scenario, planner: str,
-            stop_on_success: bool = False, on_step: Callable[[Trajectory | None, dict], None] | None = None,
+            stop_on_success: bool = False, on_step: Callable[[dict], None] | None = None,
             metadata: dict | None = None) -> Trajectory:
     """Run ``policy(observation, step) -> action`` from the start pose on ``scenario``.
 
     The trajectory holds the start state and the state after every action. ``success`` means the
-    tool tip came within the env's tolerance of the goal at some step. ``on_step`` is called with
-    each new state's info (for streaming to a viewer)."""
+    tool tip came within the env's tolerance of the goal at some step. ``on_step(info)`` is called
+    with each new state's info plus its ``joints`` and ``tip`` (for streaming to a viewer)."""
     obs, info = env.reset(options={"scenario": scenario})
     times, joints, tips, quats = [0.0], [env.data.qpos[:6].copy()], *([x] for x in env.tool_tip())
     reached, rewards, min_distract = False, [], info["d_distract"]
@@ -35,7 +35,7 @@ def rollout(env: LegibleReachEnv, policy: Policy, scenario: Scenario, planner: s
         min_distract = min(min_distract, info["d_distract"])
         reached = reached or info["is_success"]
         if on_step is not None:
-            on_step(None, {**info, "joints": joints[-1], "tip": tip})
+            on_step({**info, "joints": joints[-1], "tip": tip})
         if terminated or truncated or (stop_on_success and info["is_success"]):
             break
     meta = {"return": float(np.sum(rewards)), "final_distance": float(info["d_goal"]),

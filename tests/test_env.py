@@ -149,3 +149,15 @@ def test_goal_never_lies_inside_the_distractions_band_as_the_observer_sees_it():
     for seed in range(300):
         s = Scenario.sample(seed)
         assert s.viewpoint.projected_distance(np.array(s.goal), np.array(s.distraction)) >= 0.1
+
+
+def test_rollout_streams_every_state_to_on_step():
+    from robot.rollout import rollout
+
+    seen = []
+    trajectory = rollout(LegibleReachEnv(), lambda obs, step: np.zeros(6), Scenario.on_the_way("top"), "zero",
+                         on_step=seen.append)
+    assert len(seen) == len(trajectory) - 1 == 100
+    np.testing.assert_allclose(seen[-1]["joints"], trajectory.joints[-1])
+    np.testing.assert_allclose(seen[-1]["tip"], trajectory.tip_positions[-1])
+    assert {"reward", "d_goal", "is_success", "time"} <= set(seen[0])

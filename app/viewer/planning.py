@@ -128,7 +128,7 @@ def plan_streaming(planner: Planner, scenario: Scenario, on_state: OnState, pace
         model = load_model()
         tip0, _ = forward_kinematics(model, mujoco.MjData(model), START_QPOS)
         emit(0.0, START_QPOS, tip0)
-        trajectory = planner.plan(scenario, on_step=lambda _traj, info: emit(float(info["time"]), info["joints"], info["tip"]))
+        trajectory = planner.plan(scenario, on_step=lambda info: emit(float(info["time"]), info["joints"], info["tip"]))
         return trajectory
     trajectory = planner.plan(scenario)
     t0 = trajectory.times[0]
