@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-import time
+import signal
+import threading
 from pathlib import Path
 
 import typer
@@ -34,12 +35,15 @@ def register(app: typer.Typer) -> None:
                 viewer = ViewerApp(config).start()
         except ValueError as err:
             raise typer.BadParameter(str(err)) from None
+        # SIGTERM (a service manager, `kill`) stops the viewer as cleanly as Ctrl+C does.
+        stopping = threading.Event()
+        signal.signal(signal.SIGTERM, lambda *_: stopping.set())
         for url in viewer.urls:
             console.print(f"[green]viewer running[/] at [bold]{url}[/]")
         console.print("press Ctrl+C to stop")
         try:
-            while True:
-                time.sleep(1.0)
+            while not stopping.wait(1.0):
+                pass
         except KeyboardInterrupt:
             pass
         finally:

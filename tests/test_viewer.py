@@ -182,3 +182,24 @@ def test_closed_loop_planners_stream_each_simulated_step():
     assert len(seen) == len(trajectory) == 6  # the start state, then one per action
     assert np.allclose([t for t, _ in seen], trajectory.times)
     assert np.allclose([tip for _, tip in seen], trajectory.tip_positions)
+
+
+def test_legible_view_stops_cleanly_on_sigterm():
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "view", "--host", "127.0.0.1", "--port", "0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline, output = time.time() + 120, ""
+        while "press Ctrl+C" not in output and time.time() < deadline and proc.poll() is None:
+            output += proc.stdout.readline()
+        assert "viewer running" in output, output
+        proc.send_signal(signal.SIGTERM)
+        rest, _ = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, output + rest
+    assert "viewer stopped" in rest
