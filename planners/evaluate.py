@@ -27,16 +27,16 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from planners.base import make_planner
-from robot.legibility import legibility_score
+from robot.legibility import legibility_score, projected_goal_probabilities, time_weighted_mean
 from robot.scenario import Scenario
 from robot.trajectory import Trajectory
 from robot.viewpoint import Viewpoint
 
 EVALUATED_PLANNERS = ("straight", "expert", "bc", "sac", "rlmix")
 ROW_FIELDS = ("planner", "viewpoint", "seed", "success", "success_10cm", "time_to_goal", "path_length",
-              "min_projected_distraction", "legibility", "final_distance", "plan_seconds")
+              "min_projected_distraction", "legibility", "legibility_to_goal", "final_distance", "plan_seconds")
 SUMMARY_FIELDS = ("planner", "viewpoint", "episodes", "success_rate", "success_rate_10cm", "time_to_goal",
-                  "path_length", "min_projected_distraction", "legibility")
+                  "path_length", "min_projected_distraction", "legibility", "legibility_to_goal")
 
 
 @dataclass(frozen=True)
@@ -72,8 +72,19 @@ def episode_metrics(trajectory: Trajectory, viewpoint: Viewpoint, config: Evalua
         "path_length": float(np.sum(np.linalg.norm(np.diff(tips, axis=0), axis=1))),
         "min_projected_distraction": float(np.min(viewpoint.projected_distance(tips, distraction))),
         "legibility": legibility_score(trajectory, viewpoint),
+        "legibility_to_goal": legibility_until_arrival(trajectory, viewpoint, int(hits[0]) if len(hits) else None),
         "final_distance": float(distance[-1]),
     }
+
+
+def legibility_until_arrival(trajectory: Trajectory, viewpoint: Viewpoint, arrival: int | None) -> float:
+    """Legibility of the motion up to its first arrival at the goal (T = arrival time), NaN if it
+    never arrives. The full-episode score counts the time spent waiting at the goal, which
+    favours fast planners; this one asks only how early *during the motion* the goal is clear."""
+    if arrival is None or arrival < 1:
+        return math.nan
+    probs = projected_goal_probabilities(trajectory, viewpoint)
+    return time_weighted_mean(probs[: arrival + 1, 0], trajectory.times[: arrival + 1])
 
 
 def evaluation_scenarios(config: EvaluationConfig) -> list[Scenario]:
@@ -129,8 +140,14 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             "path_length": float(np.mean([r["path_length"] for r in group])),
             "min_projected_distraction": float(np.mean([r["min_projected_distraction"] for r in group])),
             "legibility": float(np.mean([r["legibility"] for r in group])),
+            "legibility_to_goal": _nanmean([r["legibility_to_goal"] for r in group]),
         })
     return summary
+
+
+def _nanmean(values: Sequence[float]) -> float:
+    values = [v for v in values if not math.isnan(v)]
+    return float(np.mean(values)) if values else math.nan
 
 
 def write_csv(rows: Sequence[dict[str, Any]], path: str | Path, fields: Sequence[str]) -> Path:
@@ -160,11 +177,12 @@ def summary_table(summary: Sequence[dict[str, Any]]):
     table = Table(title="Planners on held-out scenarios (metrics in the true viewpoint)")
     for column, justify in (("planner", "left"), ("view", "left"), ("n", "right"), ("succ 2cm", "right"),
                             ("succ 10cm", "right"), ("t goal s", "right"), ("path m", "right"),
-                            ("min proj d m", "right"), ("legib.", "right")):
+                            ("min proj d m", "right"), ("legib.", "right"), ("legib. to goal", "right")):
         table.add_column(column, justify=justify, no_wrap=column in ("planner", "view"))
     for s in summary:
         ttg = "-" if math.isnan(s["time_to_goal"]) else f"{s['time_to_goal']:.2f}"
         table.add_row(s["planner"], s["viewpoint"], str(s["episodes"]), f"{100 * s['success_rate']:.0f}%",
                       f"{100 * s['success_rate_10cm']:.0f}%", ttg, f"{s['path_length']:.3f}",
-                      f"{s['min_projected_distraction']:.3f}", f"{s['legibility']:.3f}")
+                      f"{s['min_projected_distraction']:.3f}", f"{s['legibility']:.3f}",
+                      "-" if math.isnan(s["legibility_to_goal"]) else f"{s['legibility_to_goal']:.3f}")
     return table

@@ -101,3 +101,27 @@ def test_evaluate_skips_unloadable_planner(monkeypatch, tmp_path):
     row = result.rows[0]
     assert row["planner"] == "straight" and row["seed"] == 10_000
     assert 0.0 <= row["legibility"] <= 1.0 and np.isfinite(row["path_length"])
+
+
+def test_legibility_until_arrival_ignores_the_wait_at_the_goal():
+    """A reach that arrives early and then waits scores higher over the whole episode than over
+    its motion: the full-episode legibility rewards speed, the arrival-truncated one does not."""
+    from planners import evaluate as ev
+    from planners.straight import StraightPlanner
+    from robot.scenario import Scenario
+
+    scenario = Scenario.on_the_way("side")
+    reach = StraightPlanner().plan(scenario)
+    metrics = ev.episode_metrics(reach, scenario.viewpoint)
+    arrival = int(np.flatnonzero(np.linalg.norm(reach.tip_positions - scenario.goal, axis=1) <= 0.02)[0])
+    waits = 40
+    padded = Trajectory(np.concatenate([reach.times[: arrival + 1], reach.times[arrival] + 0.04 * np.arange(1, waits + 1)]),
+                        np.concatenate([reach.joints[: arrival + 1], np.repeat(reach.joints[arrival:arrival + 1], waits, 0)]),
+                        np.concatenate([reach.tip_positions[: arrival + 1], np.repeat(reach.tip_positions[arrival:arrival + 1], waits, 0)]),
+                        np.concatenate([reach.tip_orientations[: arrival + 1], np.repeat(reach.tip_orientations[arrival:arrival + 1], waits, 0)]),
+                        scenario, "padded", True, {})
+    padded_metrics = ev.episode_metrics(padded, scenario.viewpoint)
+    assert padded_metrics["legibility"] > metrics["legibility_to_goal"] + 0.05
+    assert padded_metrics["legibility_to_goal"] == pytest.approx(metrics["legibility_to_goal"])
+    never = ev.legibility_until_arrival(reach, scenario.viewpoint, None)
+    assert np.isnan(never)
