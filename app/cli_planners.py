@@ -178,12 +178,18 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(None, "--out", "-o", help="PNG to write (default ROOT/learning_curves.png)"),
     ) -> None:
         """Plot the SAC learning curves of all seeds (paper Fig. 5: mean +- SD of return and success)."""
-        from planners.curves import plot_learning_curves
+        from planners.curves import load_curves, plot_learning_curves, steps_to_target
 
         try:
             png = plot_learning_curves(root, out)
         except FileNotFoundError as err:
             _fail(str(err))
+        for seed, rows in load_curves(root).items():
+            reached = steps_to_target(rows)
+            last = rows[-1]
+            status = (f"success >= 95% from {reached[0]:,} steps on ({reached[1]:.0f} min)" if reached
+                      else "success not yet >= 95% to the end")
+            console.print(f"{seed}: {int(last['timesteps']):,} steps in {last['wall_minutes']:.0f} min; {status}")
         console.print(f"[green]wrote[/] {png} and {png.with_suffix('.csv')}")
 
     # ------------------------------------------------------------------ evaluation

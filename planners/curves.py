@@ -20,6 +20,16 @@ def load_curves(root: Path = DATA / "sac") -> dict[str, list[dict[str, float]]]:
     return curves
 
 
+def steps_to_target(rows: list[dict[str, float]], target: float = 0.95,
+                    column: str = "success_rate") -> tuple[int, float] | None:
+    """(steps, wall minutes) of the first evaluation from which ``column`` stays >= ``target``
+    to the end of the run; None if the run never gets there (or dips below again)."""
+    for i, row in enumerate(rows):
+        if all(r[column] >= target for r in rows[i:]):
+            return int(row["timesteps"]), float(row["wall_minutes"])
+    return None
+
+
 def aggregate(curves: dict[str, list[dict[str, float]]], column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Steps, mean, SD and seed count of ``column`` at the steps any seed reached."""
     steps = sorted({row["timesteps"] for rows in curves.values() for row in rows})
@@ -67,7 +77,12 @@ def plot_learning_curves(root: Path = DATA / "sac", out: Path | None = None) -> 
     axes[1].legend(loc="lower right")
     axes[1].set_ylim(-0.02, 1.02)
     axes[1].set_xlabel("environment steps")
-    axes[0].set_title(f"SAC on LegibleReach-v0, mean ± SD over {len(curves)} seed(s)")
+    title = f"SAC on LegibleReach-v0, mean ± SD over {len(curves)} seed(s)"
+    _, _, _, counts = aggregate(curves, "mean_return")
+    if counts.min() < len(curves):  # a seed that stopped early (resume it to fill the curve)
+        last_full = int(steps[np.flatnonzero(counts == len(curves))[-1]]) if (counts == len(curves)).any() else 0
+        title += f"\n(all {len(curves)} up to {last_full // 1000}K steps, fewer beyond)"
+    axes[0].set_title(title)
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)

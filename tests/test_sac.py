@@ -101,3 +101,12 @@ def test_learning_curve_plot(trained, tmp_path):
     assert png.stat().st_size > 1000
     rows = list(csv.DictReader(png.with_suffix(".csv").open()))
     assert rows[0]["seeds"] == "1"
+
+
+def test_steps_to_target_is_the_first_evaluation_that_stays_above_it():
+    from planners.curves import steps_to_target
+
+    rows = [{"timesteps": t, "wall_minutes": t / 1000, "success_rate": s}
+            for t, s in ((5000, 0.5), (10000, 0.95), (15000, 0.9), (20000, 0.95), (25000, 1.0))]
+    assert steps_to_target(rows) == (20000, 20.0)
+    assert steps_to_target(rows[:3]) is None
