@@ -198,7 +198,8 @@ def register(app: typer.Typer) -> None:
         episodes: int = typer.Option(20, help="held-out scenarios per viewpoint"),
         planner: List[str] = typer.Option(list(("straight", "expert", "bc", "sac", "rlmix")), "--planner", "-p",
                                           help="planners to evaluate (repeat the option)"),
-        viewpoint: List[str] = typer.Option(["side", "top"], "--viewpoint", help="side and/or top"),
+        viewpoint: List[str] = typer.Option(["side", "top"], "--viewpoint",
+                                            help="side, top or AZ,EL[,DIST] (repeat the option; RL-Mix needs side or top)"),
         out: Path = typer.Option(Path("data/runtime/evaluation.csv"), "--out", "-o",
                                  help="per-episode CSV; the summary goes beside it as *_summary.csv"),
     ) -> None:
@@ -209,9 +210,13 @@ def register(app: typer.Typer) -> None:
         if unknown:
             raise typer.BadParameter(f"unknown planner(s) {', '.join(unknown)}; choose from {', '.join(PLANNER_CHOICES)}",
                                      param_hint="--planner")
-        bad_views = [v for v in viewpoint if v not in ("side", "top")]
-        if bad_views:
-            raise typer.BadParameter(f"viewpoints must be side or top, got {', '.join(bad_views)}", param_hint="--viewpoint")
+        from robot.viewpoint import Viewpoint
+
+        for view in viewpoint:
+            try:
+                Viewpoint.parse(view)
+            except ValueError as err:
+                raise typer.BadParameter(str(err), param_hint="--viewpoint") from None
         try:
             config = EvaluationConfig(episodes=episodes, planners=tuple(planner), viewpoints=tuple(viewpoint))
         except ValueError as err:
@@ -225,6 +230,8 @@ def register(app: typer.Typer) -> None:
         if not loaded:
             _fail("no planner could be loaded")
         result = evaluate(config, loaded)
+        for name, why in result.skipped.items():
+            console.print(f"[yellow]skipped some {name} episodes:[/] {why}", soft_wrap=True)
         rows_path = write_csv(result.rows, out, ROW_FIELDS)
         summary_path = write_csv(result.summary, out.with_name(out.stem + "_summary.csv"), SUMMARY_FIELDS)
         console.print(summary_table(result.summary))

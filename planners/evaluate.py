@@ -88,7 +88,7 @@ def legibility_until_arrival(trajectory: Trajectory, viewpoint: Viewpoint, arriv
 
 
 def evaluation_scenarios(config: EvaluationConfig) -> list[Scenario]:
-    return [Scenario.sample(config.seed_base + i, viewpoint=Viewpoint.preset(view))
+    return [Scenario.sample(config.seed_base + i, viewpoint=Viewpoint.parse(view))
             for view in config.viewpoints for i in range(config.episodes)]
 
 
@@ -117,6 +117,9 @@ def evaluate(config: EvaluationConfig = EvaluationConfig(), planners: dict[str, 
 
         iterator = tqdm(jobs, desc="evaluating", unit="episode")
     for name, scenario in iterator:
+        if not getattr(planners[name], "supports", lambda _v: True)(scenario.viewpoint):
+            skipped.setdefault(name, f"not defined for viewpoint {scenario.viewpoint.label}")
+            continue
         started = time.perf_counter()
         trajectory = planners[name].plan(scenario)
         seconds = time.perf_counter() - started

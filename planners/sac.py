@@ -277,5 +277,10 @@ class RLMixPlanner(SACPlanner):
 
     name = "rlmix"
 
+    @staticmethod
+    def supports(viewpoint: Viewpoint) -> bool:
+        """Only the presets have an opposite to be told."""
+        return viewpoint.name in ("side", "top")
+
     def _told(self, scenario: Scenario) -> Viewpoint:
         return opposite(scenario.viewpoint)

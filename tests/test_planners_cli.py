@@ -125,3 +125,22 @@ def test_legibility_until_arrival_ignores_the_wait_at_the_goal():
     assert padded_metrics["legibility_to_goal"] == pytest.approx(metrics["legibility_to_goal"])
     never = ev.legibility_until_arrival(reach, scenario.viewpoint, None)
     assert np.isnan(never)
+
+
+def test_evaluate_accepts_continuous_viewpoints_and_skips_rlmix_there(tmp_path):
+    from planners import evaluate as ev
+    from planners.sac import RLMixPlanner
+    from planners.straight import StraightPlanner
+    from robot.viewpoint import Viewpoint
+
+    class TinyRLMix(StraightPlanner):  # RL-Mix's viewpoint rule without loading a policy
+        supports = staticmethod(RLMixPlanner.supports)
+
+    config = ev.EvaluationConfig(episodes=1, viewpoints=("side", "-45,30"))
+    result = ev.evaluate(config, {"straight": StraightPlanner(), "rlmix": TinyRLMix()}, progress=False)
+    views = {(r["planner"], r["viewpoint"]) for r in result.rows}
+    custom = Viewpoint.parse("-45,30").label
+    assert views == {("straight", "side"), ("straight", custom), ("rlmix", "side")}
+    assert "not defined" in result.skipped["rlmix"]
+    bad = CliRunner().invoke(app, ["evaluate", "--episodes", "1", "--viewpoint", "sideways", "-o", str(tmp_path / "e.csv")])
+    assert bad.exit_code == 2 and "sideways" in bad.output
