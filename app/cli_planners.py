@@ -234,5 +234,5 @@ def register(app: typer.Typer) -> None:
             console.print(f"[yellow]skipped some {name} episodes:[/] {why}", soft_wrap=True)
         rows_path = write_csv(result.rows, out, ROW_FIELDS)
         summary_path = write_csv(result.summary, out.with_name(out.stem + "_summary.csv"), SUMMARY_FIELDS)
-        console.print(summary_table(result.summary))
+        console.print(summary_table(result.summary), width=max(console.width, 120))  # numbers whole, never "0.3…"
         console.print(f"[green]wrote[/] {rows_path} and {summary_path}")
