@@ -35,7 +35,7 @@ def register(app: typer.Typer) -> None:
         """Plan one motion and write its trajectory (and, with --clip, its clip)."""
         from planners.base import make_planner
         from robot.scenario import Scenario
-        from robot.viewpoint import Viewpoint
+        from robot.viewpoint import Viewpoint, has_opposite
 
         if planner not in PLANNER_CHOICES:
             raise typer.BadParameter(f"unknown planner {planner!r}; choose from {', '.join(PLANNER_CHOICES)}",
@@ -44,7 +44,7 @@ def register(app: typer.Typer) -> None:
             view = Viewpoint.parse(viewpoint)
         except ValueError as err:
             raise typer.BadParameter(str(err), param_hint="--viewpoint") from None
-        if planner == "rlmix" and view.name not in ("side", "top"):
+        if planner == "rlmix" and not has_opposite(view):
             raise typer.BadParameter("rlmix tells the policy the other preset, so the viewpoint must be side or top",
                                      param_hint="--viewpoint")
         scenario = Scenario.on_the_way(view) if seed is None else Scenario.sample(seed, viewpoint=view)

@@ -65,20 +65,20 @@ def plot_learning_curves(root: Path = DATA / "sac", out: Path | None = None) -> 
         raise FileNotFoundError(f"no learning curves under {root}/seed*/curve.csv; train with `legible train sac`")
     out = out or root / "learning_curves.png"
     fig, axes = plt.subplots(2, 1, figsize=(6.4, 6.0), sharex=True)
+    steps, _, _, counts = aggregate(curves, "mean_return")  # every column shares the steps and counts
     for ax, column, label in ((axes[0], "mean_return", "episode return"),
                               (axes[1], "success_rate", "success rate (2 cm)")):
-        steps, mean, sd, _ = aggregate(curves, column)
+        _, mean, sd, _ = aggregate(curves, column)
         ax.plot(steps, mean, color="#1f5fbf")
         ax.fill_between(steps, mean - sd, mean + sd, color="#1f5fbf", alpha=0.25, linewidth=0)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    steps, mean, sd, _ = aggregate(curves, "success_rate_10cm")
+    _, mean, sd, _ = aggregate(curves, "success_rate_10cm")
     axes[1].plot(steps, mean, color="#d9822b", linestyle="--", label="within 10 cm (paper's code)")
     axes[1].legend(loc="lower right")
     axes[1].set_ylim(-0.02, 1.02)
     axes[1].set_xlabel("environment steps")
     title = f"SAC on LegibleReach-v0, mean ± SD over {len(curves)} seed(s)"
-    _, _, _, counts = aggregate(curves, "mean_return")
     if counts.min() < len(curves):  # a seed that stopped early (resume it to fill the curve)
         last_full = int(steps[np.flatnonzero(counts == len(curves))[-1]]) if (counts == len(curves)).any() else 0
         title += f"\n(all {len(curves)} up to {last_full // 1000}K steps, fewer beyond)"

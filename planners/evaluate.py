@@ -27,7 +27,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from planners.base import make_planner
-from robot.legibility import legibility_score, projected_goal_probabilities, time_weighted_mean
+from robot.legibility import legibility_score
 from robot.scenario import Scenario
 from robot.trajectory import Trajectory
 from robot.viewpoint import Viewpoint
@@ -83,8 +83,7 @@ def legibility_until_arrival(trajectory: Trajectory, viewpoint: Viewpoint, arriv
     favours fast planners; this one asks only how early *during the motion* the goal is clear."""
     if arrival is None or arrival < 1:
         return math.nan
-    probs = projected_goal_probabilities(trajectory, viewpoint)
-    return time_weighted_mean(probs[: arrival + 1, 0], trajectory.times[: arrival + 1])
+    return legibility_score(trajectory, viewpoint, until=arrival)
 
 
 def evaluation_scenarios(config: EvaluationConfig) -> list[Scenario]:

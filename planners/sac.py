@@ -23,7 +23,7 @@ from robot.env import EnvConfig, LegibleReachEnv
 from robot.rollout import rollout
 from robot.scenario import Scenario
 from robot.trajectory import Trajectory
-from robot.viewpoint import Viewpoint, opposite
+from robot.viewpoint import Viewpoint, has_opposite, opposite
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 DEFAULT_POLICY = DATA / "sac" / "seed0" / "policy.zip"
@@ -277,10 +277,8 @@ class RLMixPlanner(SACPlanner):
 
     name = "rlmix"
 
-    @staticmethod
-    def supports(viewpoint: Viewpoint) -> bool:
-        """Only the presets have an opposite to be told."""
-        return viewpoint.name in ("side", "top")
+    # Only the presets have an opposite to be told.
+    supports = staticmethod(has_opposite)
 
     def _told(self, scenario: Scenario) -> Viewpoint:
         return opposite(scenario.viewpoint)

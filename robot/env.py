@@ -236,9 +236,6 @@ class LegibleReachEnv(gym.Env):
         info["time"] = self._steps * self._dt
         return obs.copy(), info
 
-    def _observation(self) -> np.ndarray:
-        return self._observe()[0]
-
     def render(self):
         if self.render_mode != "rgb_array":
             return None

@@ -63,10 +63,12 @@ def time_weighted_mean(values: np.ndarray, times: np.ndarray) -> float:
 
 
 def legibility_score(trajectory: Trajectory, viewpoint: Viewpoint | None = None,
-                     config: LegibilityConfig = LegibilityConfig()) -> float:
-    """Viewpoint-projected Dragan legibility of ``trajectory`` in [0, 1] (0.5 = no information)."""
+                     config: LegibilityConfig = LegibilityConfig(), until: int | None = None) -> float:
+    """Viewpoint-projected Dragan legibility of ``trajectory`` in [0, 1] (0.5 = no information);
+    with ``until``, of its prefix up to sample ``until`` (T = that sample's time)."""
     probs = projected_goal_probabilities(trajectory, viewpoint, config)
-    return time_weighted_mean(probs[:, 0], trajectory.times)
+    end = None if until is None else until + 1
+    return time_weighted_mean(probs[:end, 0], trajectory.times[:end])
 
 
 def confidence_time(trajectory: Trajectory, viewpoint: Viewpoint | None = None,

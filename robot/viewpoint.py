@@ -213,10 +213,16 @@ def sample_viewpoint(rng: np.random.Generator, names: tuple[str, ...] = ("side",
     return Viewpoint.preset(names[int(rng.integers(len(names)))])
 
 
+# The presets RL-Mix can be told instead of the true one.
+OPPOSITE_PRESETS = {"side": "top", "top": "side"}
+
+
+def has_opposite(viewpoint: Viewpoint) -> bool:
+    return viewpoint.name in OPPOSITE_PRESETS
+
+
 def opposite(viewpoint: Viewpoint) -> Viewpoint:
     """The other preset (side <-> top): the wrong viewpoint that RL-Mix is told."""
-    if viewpoint.name == "side":
-        return Viewpoint.preset("top")
-    if viewpoint.name == "top":
-        return Viewpoint.preset("side")
-    raise ValueError(f"only the presets side and top have an opposite, not {viewpoint.label!r}")
+    if not has_opposite(viewpoint):
+        raise ValueError(f"only the presets side and top have an opposite, not {viewpoint.label!r}")
+    return Viewpoint.preset(OPPOSITE_PRESETS[viewpoint.name])

@@ -48,32 +48,30 @@ def results(session: Session, study: Study) -> dict[str, Any]:
             p["scores"].append(trial.score)
     excluded = {pid for pid, p in participants.items()
                 if definition.exclude_failed_attention and p["attention_passed"] is False}
-    conditions = []
-    for planner in definition.planners:
-        for viewpoint in definition.viewpoints:
-            scores = [t.score for t, c, person in rows if t.role == "main" and t.answered_at is not None
-                      and c.planner == planner and c.viewpoint == viewpoint and person.id not in excluded]
-            correct = [float(t.correct) for t, c, person in rows if t.role == "main" and t.answered_at is not None
-                       and c.planner == planner and c.viewpoint == viewpoint and person.id not in excluded]
-            conditions.append({"planner": planner, "viewpoint": viewpoint, **summarize(scores).to_dict(),
-                               "accuracy": sum(correct) / len(correct) if correct else None})
-    # Per condition and scenario variant: the counterbalancing shows every condition on every
-    # variant equally often across participants, so these cells say how much the scene matters.
-    names = [spec.name or f"scenario-{i}" for i, spec in enumerate(definition.scenarios)]
-    cells: dict[tuple[str, str, int], tuple[list, list]] = {}
+    # Per condition, and per condition and scenario variant: the counterbalancing shows every
+    # condition on every variant equally often across participants, so the variant cells say how
+    # much the scene matters. One pass over the answered study trials fills both.
+    by_condition: dict[tuple, tuple[list, list]] = {}
+    by_variant: dict[tuple, tuple[list, list]] = {}
     for t, c, person in rows:
         if t.role == "main" and t.answered_at is not None and person.id not in excluded:
-            scores, correct = cells.setdefault((c.planner, c.viewpoint, c.scenario_index), ([], []))
-            scores.append(t.score)
-            correct.append(float(t.correct))
-    condition_variants = []
-    for planner in definition.planners:
-        for viewpoint in definition.viewpoints:
-            for index, name in enumerate(names):
-                scores, correct = cells.get((planner, viewpoint, index), ([], []))
-                condition_variants.append({"planner": planner, "viewpoint": viewpoint, "scenario_index": index,
-                                           "scenario": name, **summarize(scores).to_dict(),
-                                           "accuracy": sum(correct) / len(correct) if correct else None})
+            for cells, key in ((by_condition, (c.planner, c.viewpoint)),
+                               (by_variant, (c.planner, c.viewpoint, c.scenario_index))):
+                scores, correct = cells.setdefault(key, ([], []))
+                scores.append(t.score)
+                correct.append(float(t.correct))
+
+    def cell(cells: dict[tuple, tuple[list, list]], key: tuple) -> dict[str, Any]:
+        scores, correct = cells.get(key, ([], []))
+        return {**summarize(scores).to_dict(), "accuracy": sum(correct) / len(correct) if correct else None}
+
+    names = [spec.name or f"scenario-{i}" for i, spec in enumerate(definition.scenarios)]
+    conditions = [{"planner": planner, "viewpoint": viewpoint, **cell(by_condition, (planner, viewpoint))}
+                  for planner in definition.planners for viewpoint in definition.viewpoints]
+    condition_variants = [{"planner": planner, "viewpoint": viewpoint, "scenario_index": index, "scenario": name,
+                           **cell(by_variant, (planner, viewpoint, index))}
+                          for planner in definition.planners for viewpoint in definition.viewpoints
+                          for index, name in enumerate(names)]
     people = []
     for pid, p in participants.items():
         scores = p.pop("scores")

@@ -60,7 +60,7 @@ def test_told_viewpoint_rewrites_only_the_view_dependent_observation():
     np.testing.assert_array_equal(told[:31], obs[:31])
     np.testing.assert_allclose(told[33:36], [0, 0, -1], atol=1e-6)
     env.reset(options={"scenario": Scenario.on_the_way("top")})
-    np.testing.assert_allclose(told[31:], env._observation()[31:], atol=1e-6)
+    np.testing.assert_allclose(told[31:], env._observe()[0][31:], atol=1e-6)
 
 
 def test_planner_runs_the_policy_on_the_dynamics_it_was_trained_in(trained, tmp_path):
