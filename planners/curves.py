@@ -10,7 +10,7 @@ import numpy as np
 
 from planners.sac import DATA
 
-DEFAULT_CURVES_ROOT = DATA / "sac"  # the shipped runs: seed*/curve.csv
+DEFAULT_CURVES_ROOT = DATA / "sac-v1"  # the shipped runs of the paper's `sac`: seed*/curve.csv
 
 
 def load_curves(root: Path = DEFAULT_CURVES_ROOT) -> dict[str, list[dict[str, float]]]:

@@ -27,9 +27,13 @@ from robot.trajectory import Trajectory
 from robot.viewpoint import Viewpoint, has_opposite, opposite
 
 DATA = shipped("data")
-DEFAULT_POLICY = DATA / "sac" / "seed0" / "policy.zip"
-LEGIBLE_POLICY = DATA / "sac-legible" / "seed0" / "policy.zip"
-LEGIBLE_TRAIN_HINT = "legible train sac --seed 0 --legibility-weight 4 --out data/sac-legible/seed0"
+# Where each kind of run lives (data/<folder>/seedN): Eq. 1 on LegibleReach-v1 (the paper's `sac`
+# within the real arm's limits), on v0 (the motor model only: the earlier sessions' shipped runs),
+# with the legibility reward term, and on continuous viewpoints.
+RUN_FOLDERS = {"v1": "sac-v1", "v0": "sac", "legible": "sac-legible", "continuous": "sac-continuous"}
+DEFAULT_POLICY = DATA / RUN_FOLDERS["v1"] / "seed0" / "policy.zip"
+LEGIBLE_POLICY = DATA / RUN_FOLDERS["legible"] / "seed0" / "policy.zip"
+LEGIBLE_TRAIN_HINT = "legible train sac --seed 0 --legibility-weight 4"
 CURVE_COLUMNS = ["timesteps", "wall_minutes", "mean_return", "success_rate", "success_rate_10cm",
                  "median_final_distance", "success_rate_side", "success_rate_top"]
 EVAL_SEED_BASE = 1_000_000  # evaluation scenarios never coincide with training resets
@@ -134,18 +138,32 @@ def save_checkpoint(model, out_dir: Path, buffer_path: Path) -> None:
     buffer_path.with_suffix(".tmp.pkl").replace(buffer_path)
 
 
+def run_kind(env: EnvConfig) -> str:
+    """Which RUN_FOLDERS entry a run on ``env`` belongs to."""
+    if env.sampling.viewpoint_range is not None:
+        return "continuous"
+    if env.reward.legibility_weight:
+        return "legible"
+    return env.version
+
+
+def default_run_dir(env: EnvConfig, seed: int) -> Path:
+    """data/<RUN_FOLDERS[kind]>/seedN: runs of different kinds never share a folder."""
+    return DATA / RUN_FOLDERS[run_kind(env)] / f"seed{seed}"
+
+
 def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = None, resume: bool = False,
               config: SACConfig = SACConfig(), progress_bar: bool = True) -> Path:
     """Train SAC for ``steps`` environment steps in total (a resumed run continues to that
     total). Writes ``policy.zip`` (final), ``checkpoint.zip``, ``curve.csv`` and ``config.json``
-    into ``out_dir`` (default data/sac/seedN); returns the policy path."""
+    into ``out_dir`` (default ``default_run_dir``: data/sac-v1/seedN for Eq. 1 on v1); returns the policy path."""
     import json
 
     from stable_baselines3 import SAC
     from stable_baselines3.common.monitor import Monitor
 
     _configure_torch(config.torch_threads)
-    out_dir = Path(out_dir) if out_dir else DATA / "sac" / f"seed{seed}"
+    out_dir = Path(out_dir) if out_dir else default_run_dir(config.env, seed)
     out_dir.mkdir(parents=True, exist_ok=True)
     buffer_path = out_dir / "replay_buffer.pkl"  # large; git-ignored, kept for --resume
     curve_path = out_dir / "curve.csv"

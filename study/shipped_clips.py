@@ -45,8 +45,8 @@ CODE_SUFFIXES = (".py", ".xml", ".stl", ".obj", ".png")
 PLANNER_ARTEFACTS: dict[str, tuple[str, ...]] = {
     "expert": ("data/demos",),
     "bc": ("data/bc",),
-    "sac": ("data/sac/seed0/policy.zip", "data/sac/seed0/config.json"),
-    "rlmix": ("data/sac/seed0/policy.zip", "data/sac/seed0/config.json"),
+    "sac": ("data/sac-v1/seed0/policy.zip", "data/sac-v1/seed0/config.json"),
+    "rlmix": ("data/sac-v1/seed0/policy.zip", "data/sac-v1/seed0/config.json"),
 }
 
 
