@@ -191,7 +191,7 @@ def register(app: typer.Typer) -> None:
         main_planners = {c.planner for c in built if c.role == "main"}
         absent = [p for p in definition.planners if p not in main_planners]
         if absent:
-            from study.catalogue import PLANNER_HINTS
+            from study.planner_loading import PLANNER_HINTS
 
             console.print(f"[yellow]no clips for planner(s) {', '.join(absent)}[/]; participants get the other "
                           "conditions only. " + " ".join(f"{p}: {PLANNER_HINTS.get(p, '')}." for p in absent))

@@ -85,7 +85,7 @@ def plan_clips(clips: list[dict[str, Any]], definition, planners: dict | None = 
     planned once; and warnings (motions whose length disagrees with their clip's)."""
     from robot.scenario import Scenario
     from robot.viewpoint import Viewpoint
-    from study.catalogue import load_planner
+    from study.planner_loading import load_planner
 
     motions: dict[tuple, Any] = {}
     out, warnings, loaded = {}, [], {}

@@ -23,7 +23,9 @@ __all__ = ["PLANNER_NAMES", "Planner", "WithinLimits", "make_planner"]
 
 @runtime_checkable
 class Planner(Protocol):
-    name: str
+    @property
+    def name(self) -> str:
+        """The planner's registry name (``planners.registry.PLANNER_NAMES``)."""
 
     def plan(self, scenario: Scenario) -> Trajectory:
         """A motion for ``scenario``, planned for the observer at ``scenario.viewpoint``.

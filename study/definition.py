@@ -164,7 +164,8 @@ class StudyDefinition:
         n = len(self.scenarios)
         slots = self.slots()
         shift = variant_shift(sequence, n, order_rows(len(slots), self.ordering))
-        out, seen = [], {}
+        out: list[tuple[str, str, int, int]] = []
+        seen: dict[tuple[str, str, int], int] = {}
         for (planner, viewpoint, _), base in zip(slots, self.base_variants(), strict=False):
             index = (base + shift) % n
             take = seen.get((planner, viewpoint, index), 0)
@@ -208,7 +209,8 @@ def _point(value: Any, where: str) -> tuple[float, float, float]:
         point = ()
     if len(point) != 3 or not all(abs(v) < 10 for v in point):
         raise StudyDefinitionError(f"{where} must be three coordinates in metres, like [0.6, 0.05, 0.01]; got {value!r}")
-    return point  # type: ignore[return-value]
+    x, y, z = point
+    return x, y, z
 
 
 def _scenario(data: dict, where: str) -> ScenarioSpec:

@@ -17,9 +17,9 @@ from typing import Any
 
 from sqlmodel import Session, select
 
-from study.catalogue import PLANNER_HINTS
 from study.definition import StudyDefinition
 from study.models import Clip, Participant, Study, Trial, iso_utc
+from study.planner_loading import PLANNER_HINTS
 from study.scoring import CI_METHOD, summarize
 from study.service import active_clips, definition_of
 

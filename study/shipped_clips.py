@@ -30,7 +30,8 @@ from typing import TYPE_CHECKING, Any
 from study.definition import StudyDefinition
 
 if TYPE_CHECKING:
-    from study.catalogue import ClipSpec
+    from study.catalogue_writer import CatalogueWriter
+    from study.clip_specs import ClipSpec
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SHIPPED_CLIPS_DIR = REPO_ROOT / "data" / "shipped_clips"
@@ -113,6 +114,39 @@ def load_manifest(folder: Path) -> dict[str, Any]:
             if all((Path(folder) / name).exists() for name in entry["files"].values())}
 
 
+def copy_shipped(writer: CatalogueWriter, specs: list[ClipSpec], folder: Path) -> list[ClipSpec]:
+    """Copy the motions of ``specs`` shipped in ``folder`` whose fingerprint matches into
+    ``writer``'s catalogue, under fresh opaque ids and the deployment's colours, their checks as
+    shipped; returns the specs still to render."""
+    from study import clip_pipeline as pipeline
+
+    manifest = load_manifest(folder)
+    fingerprints = Fingerprints(writer.definition) if manifest else None
+    remaining = []
+    for spec in specs:
+        entry = manifest.get(fingerprints(spec)) if fingerprints else None
+        if entry is None:
+            remaining.append(spec)
+            continue
+        check = pipeline.ClipCheck(**{**(entry.get("check") or {}), "label": spec.label, "motion_key": spec.motion_key})
+        if not writer.judge(spec, check):
+            writer.finished(check.line() + " (shipped, refused)")
+            continue
+        rows = []
+        for assignment in pipeline.COLOR_ASSIGNMENTS:
+            colors = writer.colors(spec, assignment)
+            clip_id, path = writer.new_file()
+            shutil.copyfile(folder / entry["files"][f"goal_{colors['goal']}"], path)
+            rows.append(dict(id=clip_id, filename=path.name, color_assignment=assignment, goal_color=colors["goal"],
+                             distraction_color=colors["distraction"], duration=entry["duration"],
+                             frames=entry["frames"], fps=entry["fps"], width=entry["width"], height=entry["height"],
+                             planner_success=entry["planner_success"]))
+        writer.register(spec, rows)
+        writer.report.shipped += [row["id"] for row in rows]
+        writer.finished(check.line() + " (shipped)")
+    return remaining
+
+
 def _build_fingerprint(definition: StudyDefinition) -> str:
     """Everything a ship build's clips depend on (code, every planner's artefacts, the study)."""
     planners = sorted({spec_planner for spec_planner in definition.planners}
@@ -131,7 +165,8 @@ def ship(definition: StudyDefinition, out_dir: Path = SHIPPED_CLIPS_DIR, workers
     checks is shipped with its failures (a deployment's build refuses it unless allowed)."""
     from sqlmodel import Session, select
 
-    from study.catalogue import build_catalogue, clip_specs
+    from study.catalogue import build_catalogue
+    from study.clip_specs import clip_specs
     from study.db import make_engine
     from study.models import Clip
 

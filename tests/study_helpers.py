@@ -116,7 +116,8 @@ def catalogue_without_videos(engine, definition, clips_dir, duration: float = 4.
 
     from sqlmodel import Session
 
-    from study.catalogue import clip_specs, ensure_study
+    from study.catalogue import ensure_study
+    from study.clip_specs import clip_specs
     from study.models import Clip
 
     clips_dir = Path(clips_dir)

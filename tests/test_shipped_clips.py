@@ -8,8 +8,9 @@ from sqlmodel import Session, select
 from study_helpers import fast_study
 
 from study import shipped_clips
-from study.catalogue import build_catalogue, clip_specs
+from study.catalogue import build_catalogue
 from study.clip_pipeline import assignment_colors
+from study.clip_specs import clip_specs
 from study.db import make_engine
 from study.definition import load_study
 from study.models import Clip

@@ -11,8 +11,9 @@ from study_helpers import fast_study, straight_planners
 
 from robot.clip_pixels import colour_mask
 from robot.render import OBJECT_PALETTE, probe_clip, read_clip_frames
-from study import catalogue
-from study.catalogue import build_catalogue, clip_specs
+from study import catalogue, planner_loading
+from study.catalogue import build_catalogue
+from study.clip_specs import clip_specs
 from study.db import make_engine
 from study.definition import ScenarioSpec, known_planners
 from study.models import Clip
@@ -183,9 +184,9 @@ def test_missing_planner_is_named_with_the_command_that_produces_it(tmp_path, mo
     assert list(report.missing) == ["sac"] and len(report.built) == 2 * 2  # bc/side on 2 variants, 2 colourings
     assert "legible train sac" in report.missing["sac"] and "sac.zip" in report.missing["sac"]
     assert seen[0].planner == "sac" and "legible train sac" in seen[0].hint
-    assert catalogue.missing_planners(study) == {"sac": report.missing["sac"]}
+    assert planner_loading.missing_planners(study) == {"sac": report.missing["sac"]}
     for name in ("expert", "bc", "rlmix"):
-        assert "legible " in catalogue.PLANNER_HINTS[name]
+        assert "legible " in planner_loading.PLANNER_HINTS[name]
 
 
 # The previous default study's scene: the near object lies on the base-to-goal line, so the

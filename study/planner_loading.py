@@ -1,0 +1,51 @@
+"""Loading the study's planners, and saying how to produce one that does not load (the
+catalogue builds the other conditions; ``legible serve`` and the results page name the fix)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from study.clip_specs import clip_specs
+from study.definition import StudyDefinition
+
+if TYPE_CHECKING:
+    from planners.base import Planner
+
+PLANNER_HINTS = {
+    "expert": "record the expert's demonstrations first: run `legible demos`",
+    "bc": "train behaviour cloning on the expert's demonstrations: run `legible demos`, then `legible train bc`",
+    "sac": "train the SAC policy: run `legible train sac`",
+    "rlmix": "RL-Mix runs the SAC policy told the wrong viewpoint: run `legible train sac`",
+    "straight": "the straight-line planner ships with the code; reinstall the project (`pip install -e .`)",
+}
+
+
+class PlannerUnavailable(RuntimeError):
+    def __init__(self, planner: str, reason: str):
+        self.planner, self.reason = planner, reason
+        self.hint = PLANNER_HINTS.get(planner, "")
+        super().__init__(f"planner {planner!r} is not available ({reason}); {self.hint}")
+
+
+def load_planner(name: str, overrides: dict[str, Any] | None = None) -> Planner:
+    """The planner called ``name`` (or the override given for it); PlannerUnavailable if it
+    does not load, saying how to produce it."""
+    if overrides and name in overrides:
+        return overrides[name]
+    from planners.base import make_planner
+
+    try:
+        return make_planner(name)
+    except Exception as err:  # noqa: BLE001  (any failure to load means: not available)
+        raise PlannerUnavailable(name, f"{type(err).__name__}: {err}") from err
+
+
+def missing_planners(definition: StudyDefinition, overrides: dict[str, Any] | None = None) -> dict[str, str]:
+    """Planner name -> why it does not load and how to produce it, for the study's planners."""
+    out = {}
+    for name in dict.fromkeys(s.planner for s in clip_specs(definition)):
+        try:
+            load_planner(name, overrides)
+        except PlannerUnavailable as err:
+            out[name] = str(err)
+    return out
