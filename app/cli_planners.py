@@ -168,9 +168,10 @@ def train_bc_command(
 
 
 def train_sac_command(
-    seed: int = typer.Option(0, help="the run's seed (its default folder: data/sac-v1/seedN for Eq. 1 on v1, data/sac-legible/, data/sac-continuous/ or data/sac/ (v0) for the options below)"),
+    seed: int = typer.Option(0, help="the run's seed (default folder data/sac-v1/seedN; with the options below "
+                                   "data/sac-legible/, data/sac-continuous/ or data/sac/ for v0)"),
     steps: int | None = typer.Option(None, help="environment steps in total (default train_sac's: 200,000)"),
-    out: Path | None = typer.Option(None, "--out", "-o", help="output folder (default planners.sac.default_run_dir: data/<kind>/seedN)"),
+    out: Path | None = typer.Option(None, "--out", "-o", help="output folder (default: data/<kind>/seedN, see --seed)"),
     resume: bool = typer.Option(False, help="continue from the checkpoint in the output folder"),
     learning_rate: float | None = typer.Option(None, help="Adam learning rate (default SACConfig's; Table I: 3e-3)"),
     torque_scale: float | None = typer.Option(None, help="fraction of the effort limits an action of 1 commands"),

@@ -95,7 +95,7 @@ def plan_clips(clips: list[dict[str, Any]], definition, planners: dict | None = 
         key = (clip["planner"], json.dumps(clip["scenario_detail"], sort_keys=True))
         if key not in motions:
             if clip["planner"] not in loaded:
-                loaded[clip["planner"]] = load_planner(clip["planner"], planners)
+                loaded[clip["planner"]] = load_planner(clip["planner"], planners, definition.options_for(clip["planner"]))
             scenario = Scenario.from_dict(clip["scenario_detail"])
             motions[key] = shown_motion(loaded[clip["planner"]], scenario, definition)
         trajectory = motions[key]

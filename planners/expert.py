@@ -26,7 +26,7 @@ MuJoCo model (tool pointing down, joint limits respected) at the recording rate 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -266,8 +266,9 @@ class ReplayConfig:
 
 class ExpertReplayPlanner:
     """The Expert condition: replays the demonstration recorded for the scenario in simulation
-    (position control). A scenario no demonstration was recorded for is planned by the
-    optimiser first; the trajectory's metadata says which (``demo_source``)."""
+    (position control). A scenario no demonstration was recorded for, or any scenario when the
+    optimiser's settings differ from the defaults the recordings were made with, is planned by
+    the optimiser first; the trajectory's metadata says which (``demo_source``)."""
 
     name = "expert"
 
@@ -290,7 +291,9 @@ class ExpertReplayPlanner:
         return self._optimizer
 
     def demonstration_for(self, scenario: Scenario):
-        demo = self.library.find(scenario, self.config.match_tolerance)
+        # The recordings were made by the default optimiser: an expert with other settings (a
+        # study's planner_options, say) plans every scenario itself.
+        demo = self.library.find(scenario, self.config.match_tolerance) if self.expert_config == ExpertConfig() else None
         if demo is not None:
             return demo, "recorded"
         return self.optimizer.demonstration(scenario), "optimized-on-demand"
@@ -306,7 +309,10 @@ class ExpertReplayPlanner:
 
     def plan(self, scenario: Scenario, on_step=None) -> Trajectory:
         demo, source = self.demonstration_for(scenario)
-        meta = {"demo_source": source, "demo_name": demo.name, "demo_origin": demo.source}
+        meta: dict[str, Any] = {"demo_source": source, "demo_name": demo.name, "demo_origin": demo.source}
+        changed = {k: v for k, v in asdict(self.expert_config).items() if getattr(ExpertConfig(), k) != v}
+        if changed:
+            meta["expert_options"] = changed
         if source != "recorded":
             meta["note"] = "no recorded demonstration matches this scenario; planned one with the optimizer and replayed it"
         return self.replay(demo, scenario, meta, on_step=on_step)

@@ -31,7 +31,7 @@ from sqlalchemy.engine import Engine
 from sqlmodel import Session, select
 
 from robot.paths import runtime_dir
-from study.clip_specs import ClipSpec, clip_specs
+from study.clip_specs import ClipSpec, clip_key, clip_specs
 from study.definition import StudyDefinition
 from study.models import Clip, Study
 from study.planner_loading import PlannerUnavailable
@@ -64,7 +64,7 @@ def _matches(clip: Clip, spec: ClipSpec, definition: StudyDefinition) -> bool:
     from study.catalogue_writer import MEDIA_TYPES
 
     r = definition.render
-    return (clip.role, clip.planner, clip.viewpoint, clip.repetition, clip.scenario_json) == spec.key and (
+    return clip_key(clip) == spec.key and (
         clip.width, clip.height, clip.fps, clip.media_type, clip.timing) == (
         r.width, r.height, r.fps, MEDIA_TYPES[r.format], definition.timing) and abs(
         clip.duration - definition.clip_seconds) < 0.5 / r.fps

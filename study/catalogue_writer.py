@@ -82,7 +82,7 @@ class CatalogueWriter:
                                  scenario_index=spec.scenario_index, scenario_name=spec.scenario_name,
                                  scenario_json=spec.scenario_json,
                                  media_type=MEDIA_TYPES[self.definition.render.format], motion_id=motion_id,
-                                 timing=self.definition.timing, **row))
+                                 timing=self.definition.timing, planner_options=spec.planner_options, **row))
             session.commit()
         self.report.built += [row["id"] for row in rows]
 

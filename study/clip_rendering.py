@@ -38,7 +38,8 @@ class _SceneGaps:
         definition = self.writer.definition
         if spec.scenario_json not in self.gaps:
             try:
-                expert, straight = (pipeline.study_timed(load_planner(name).plan(scenario), definition)
+                expert, straight = (pipeline.study_timed(load_planner(name, options=definition.options_for(name))
+                                                         .plan(scenario), definition)
                                     for name in ("expert", "straight"))
                 self.gaps[spec.scenario_json] = pipeline.legibility_gap(expert, straight, definition.render.fps)
             except Exception as err:  # noqa: BLE001  (reported as a failed check)
@@ -64,7 +65,7 @@ def render_motions(writer: CatalogueWriter, specs: list[ClipSpec], planners: dic
                 continue
             if spec.planner not in loaded:
                 try:
-                    loaded[spec.planner] = load_planner(spec.planner, planners)
+                    loaded[spec.planner] = load_planner(spec.planner, planners, definition.options_for(spec.planner))
                 except PlannerUnavailable as err:
                     report.missing[spec.planner] = str(err)
                     if on_missing:

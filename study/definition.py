@@ -136,6 +136,14 @@ class StudyDefinition:
     clip_seconds: float = 4.0  # every clip of the study lasts this long (motions held at their end)
     arrival_seconds: float = 2.4  # equal timing: when every motion arrives (the expert's native time)
     checks: ClipChecks = field(default_factory=ClipChecks)
+    # planner -> keyword options its factory gets (``planners.base.make_planner``), for every
+    # clip of that planner and for the scene check; e.g. the equal-timing study's expert plans
+    # its path for the time law the clips play it with (``timing = "arc-length"``).
+    planner_options: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def options_for(self, planner: str) -> dict[str, Any]:
+        """The keyword options the study gives ``planner`` (none: the shipped planner as it is)."""
+        return dict(self.planner_options.get(planner, {}))
 
     @property
     def conditions(self) -> list[tuple[str, str]]:
@@ -261,6 +269,24 @@ def _checks(data: Any) -> ClipChecks:
     return ClipChecks(**values)
 
 
+def _planner_options(data: Any) -> dict[str, dict[str, Any]]:
+    """[design.planner_options.<planner>] tables of scalar options (checked when the planner is
+    built: an option the planner does not take fails the clip build with its message)."""
+    if not isinstance(data, dict):
+        raise StudyDefinitionError("[design.planner_options] must be a table of tables, one per planner")
+    out: dict[str, dict[str, Any]] = {}
+    for name, options in data.items():
+        where = f"[design.planner_options.{name}]"
+        _planner(name, where)
+        if not isinstance(options, dict):
+            raise StudyDefinitionError(f"{where} must be a table of options, like timing = \"arc-length\"")
+        for key, value in options.items():
+            if not isinstance(value, (bool, int, float, str)):
+                raise StudyDefinitionError(f"{where}.{key} must be a number, a string or a boolean; got {value!r}")
+        out[str(name)] = dict(options)
+    return out
+
+
 def _extra(data: dict | None, where: str) -> ExtraClip | None:
     if not data:
         return None
@@ -339,6 +365,7 @@ def parse_study(data: dict[str, Any]) -> StudyDefinition:
         practice=_extra(data.get("practice"), "[practice]"), attention=_extra(data.get("attention"), "[attention]"),
         questionnaire=tuple(questions), render=spec, timing=timing, clip_seconds=clip_seconds,
         arrival_seconds=arrival_seconds, checks=_checks(data.get("checks") or {}),
+        planner_options=_planner_options(design.get("planner_options") or {}),
     )
 
 
@@ -369,4 +396,5 @@ def study_from_dict(data: dict[str, Any]) -> StudyDefinition:
     d["questionnaire"] = tuple(Question(q["id"], q["label"], tuple(q["options"]), q["required"]) for q in d["questionnaire"])
     d["render"] = RenderSpec(**d["render"])
     d["checks"] = ClipChecks(**d.get("checks", {}))  # stored before the checks existed: the defaults
+    d.setdefault("planner_options", {})  # stored before planner options existed: none
     return StudyDefinition(**d)

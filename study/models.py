@@ -86,6 +86,8 @@ class Clip(SQLModel, table=True):
     motion_id: str = Field(default="", max_length=32, index=True, sa_column_kwargs={"server_default": ""})
     # the study's timing law: native or equal
     timing: str = Field(default="native", max_length=16, sa_column_kwargs={"server_default": "native"})
+    # the study's options for the planner (StudyDefinition.planner_options), canonical JSON
+    planner_options: str = Field(default="", sa_column=Column(Text, nullable=False, server_default=""))
     active: bool = True
     created_at: datetime = Field(default_factory=utcnow)
 

@@ -27,15 +27,16 @@ class PlannerUnavailable(RuntimeError):
         super().__init__(f"planner {planner!r} is not available ({reason}); {self.hint}")
 
 
-def load_planner(name: str, overrides: dict[str, Any] | None = None) -> Planner:
-    """The planner called ``name`` (or the override given for it); PlannerUnavailable if it
-    does not load, saying how to produce it."""
+def load_planner(name: str, overrides: dict[str, Any] | None = None,
+                 options: dict[str, Any] | None = None) -> Planner:
+    """The planner called ``name`` built with ``options`` (the study's ``planner_options``), or
+    the override given for it; PlannerUnavailable if it does not load, saying how to produce it."""
     if overrides and name in overrides:
         return overrides[name]
     from planners.base import make_planner
 
     try:
-        return make_planner(name)
+        return make_planner(name, **(options or {}))
     except Exception as err:  # noqa: BLE001  (any failure to load means: not available)
         raise PlannerUnavailable(name, f"{type(err).__name__}: {err}") from err
 
@@ -45,7 +46,7 @@ def missing_planners(definition: StudyDefinition, overrides: dict[str, Any] | No
     out = {}
     for name in dict.fromkeys(s.planner for s in clip_specs(definition)):
         try:
-            load_planner(name, overrides)
+            load_planner(name, overrides, definition.options_for(name))
         except PlannerUnavailable as err:
             out[name] = str(err)
     return out

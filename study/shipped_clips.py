@@ -166,7 +166,7 @@ def ship(definition: StudyDefinition, out_dir: Path = SHIPPED_CLIPS_DIR, workers
     from sqlmodel import Session, select
 
     from study.catalogue import build_catalogue
-    from study.clip_specs import clip_specs
+    from study.clip_specs import clip_key, clip_specs
     from study.db import make_engine
     from study.models import Clip
 
@@ -200,7 +200,7 @@ def ship(definition: StudyDefinition, out_dir: Path = SHIPPED_CLIPS_DIR, workers
         stored.update({key: asdict(check) for key, check in checks.items()})
         (work / "checks.json").write_text(json.dumps(stored))  # the checks of motions reused on a resumed run
         for clip in clips:
-            spec = specs[(clip.role, clip.planner, clip.viewpoint, clip.repetition, clip.scenario_json)]
+            spec = specs[clip_key(clip)]
             entry = motions.setdefault(fingerprints(spec), {
                 "files": {}, "duration": clip.duration, "frames": clip.frames, "fps": clip.fps,
                 "width": clip.width, "height": clip.height, "media_type": clip.media_type,

@@ -117,6 +117,6 @@ def test_stored_definitions_read_back_with_their_timing():
     back = study_from_dict(study.to_dict())
     assert back == study
     old = study.to_dict()
-    for key in ("checks", "timing", "clip_seconds", "arrival_seconds"):  # stored before these existed
+    for key in ("checks", "timing", "clip_seconds", "arrival_seconds", "planner_options"):  # stored before these existed
         del old[key]
     assert study_from_dict(old) == replace(study, checks=ClipChecks(), timing="native", clip_seconds=4.0)
