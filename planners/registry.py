@@ -17,6 +17,8 @@ SHIPPED = {
     # Beyond the paper: SAC with the legibility reward term (robot.reward), and its ablation.
     "sac-legible": "planners.sac:SACLegiblePlanner",
     "rlmix-legible": "planners.sac:RLMixLegiblePlanner",
+    # SAC trained on continuous viewpoints (azimuth x elevation), for views beyond side and top.
+    "sac-continuous": "planners.sac:SACContinuousPlanner",
 }
 PLANNER_NAMES = tuple(SHIPPED)
 

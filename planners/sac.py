@@ -34,6 +34,8 @@ RUN_FOLDERS = {"v1": "sac-v1", "v0": "sac", "legible": "sac-legible", "continuou
 DEFAULT_POLICY = DATA / RUN_FOLDERS["v1"] / "seed0" / "policy.zip"
 LEGIBLE_POLICY = DATA / RUN_FOLDERS["legible"] / "seed0" / "policy.zip"
 LEGIBLE_TRAIN_HINT = "legible train sac --seed 0 --legibility-weight 4"
+CONTINUOUS_POLICY = DATA / RUN_FOLDERS["continuous"] / "seed0" / "policy.zip"
+CONTINUOUS_TRAIN_HINT = "legible train sac --seed 0 --continuous-views"
 CURVE_COLUMNS = ["timesteps", "wall_minutes", "mean_return", "success_rate", "success_rate_10cm",
                  "median_final_distance", "success_rate_side", "success_rate_top"]
 EVAL_SEED_BASE = 1_000_000  # evaluation scenarios never coincide with training resets
@@ -331,3 +333,13 @@ class RLMixLegiblePlanner(RLMixPlanner):
     name = "rlmix-legible"
     default_policy = LEGIBLE_POLICY
     train_hint = LEGIBLE_TRAIN_HINT
+
+
+class SACContinuousPlanner(SACPlanner):
+    """SAC (Eq. 1, LegibleReach-v1) trained on viewpoints drawn over azimuth and elevation
+    (``robot.viewpoint.ViewpointRange``) instead of side and top: the policy to run from a
+    viewpoint the two-view policy never saw."""
+
+    name = "sac-continuous"
+    default_policy = CONTINUOUS_POLICY
+    train_hint = CONTINUOUS_TRAIN_HINT

@@ -32,14 +32,31 @@ def test_every_shipped_planner_is_within_limits(planners, view):
             assert info["by"] == "toppra" and info["duration_after"] >= info["duration_before"]
 
 
-def test_sac_is_retimed_and_its_raw_motion_is_not_within_limits(planners):
+def test_sac_on_v1_moves_within_the_speed_limits_by_itself():
+    """The paper's `sac` is trained on LegibleReach-v1: its own motion (before any retiming)
+    stays within 180 deg/s at every joint and 1 m/s at the tool tip."""
+    from robot.limits import XARM6_LIMITS
+
+    for seed, view in ((10_005, "side"), (10_006, "top")):
+        raw = make_planner("sac", limits=None).plan(Scenario.sample(seed, viewpoint=Viewpoint.parse(view)))
+        peaks = motion_peaks(raw.times, raw.joints, raw.tip_positions)
+        assert raw.success, (seed, view)
+        assert peaks.joint_speed <= min(XARM6_LIMITS.joint_speed) + 1e-6, (seed, view, peaks)
+        assert peaks.tool_speed <= XARM6_LIMITS.tool_speed + 1e-6, (seed, view, peaks)
+
+
+def test_a_policy_faster_than_the_arm_is_retimed_and_keeps_its_metadata():
+    from planners.sac import DATA
+
+    v0_policy = DATA / "sac" / "seed0" / "policy.zip"  # trained on v0 (motor model only): it dashes
     scenario = Scenario.sample(10_005, viewpoint=Viewpoint.parse("side"))
-    raw = make_planner("sac", limits=None).plan(scenario)
+    raw = make_planner("sac", limits=None, policy_path=v0_policy).plan(scenario)
     assert not motion_peaks(raw.times, raw.joints, raw.tip_positions).within_limits
-    retimed = planners["sac"].plan(scenario)
+    retimed = make_planner("sac", policy_path=v0_policy).plan(scenario)
     info = retimed.metadata["retimed"]
     assert info["peak_tool_speed_before"] == pytest.approx(
         motion_peaks(raw.times, raw.joints, raw.tip_positions).tool_speed)
+    assert motion_peaks(retimed.times, retimed.joints, retimed.tip_positions).within_limits
     assert retimed.metadata["told_viewpoint"] == "side"  # the planner's own metadata is kept
 
 
