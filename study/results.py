@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from sqlmodel import Session, select
+from sqlmodel import Session, col, select
 
 from study.definition import StudyDefinition
 from study.models import Clip, Participant, Study, Trial, iso_utc
@@ -33,10 +33,10 @@ def in_population(person: Participant, population: str) -> bool:
 def joined_trials(session: Session, study: Study) -> list[tuple[Trial, Clip, Participant]]:
     """Every trial of the study with its clip and participant, in participant and trial order."""
     return list(session.exec(
-        select(Trial, Clip, Participant).join(Clip, Clip.id == Trial.clip_id)
-        .join(Participant, Participant.id == Trial.participant_id)
+        select(Trial, Clip, Participant).join(Clip, col(Clip.id) == col(Trial.clip_id))
+        .join(Participant, col(Participant.id) == col(Trial.participant_id))
         .where(Participant.study_id == study.id)
-        .order_by(Participant.created_at, Participant.id, Trial.position)))
+        .order_by(col(Participant.created_at), col(Participant.id), col(Trial.position))))
 
 
 def trial_exclusion(definition: StudyDefinition, trial: Trial) -> str | None:
@@ -97,7 +97,7 @@ def results(session: Session, study: Study, population: str = "human") -> dict[s
                                (by_variant, (c.planner, c.viewpoint, c.scenario_index))):
                 scores, correct = cells.setdefault(key, ([], []))
                 scores.append(t.score)
-                correct.append(float(t.correct))
+                correct.append(1.0 if t.correct else 0.0)  # an answered trial's verdict (never None)
 
     def cell(cells: dict[tuple, tuple[list, list]], key: tuple) -> dict[str, Any]:
         scores, correct = cells.get(key, ([], []))
