@@ -7,7 +7,7 @@ one, while every metric here uses the true viewpoint - the one the clip is filme
 
 Metrics per episode (one CSV row each; the summary averages them per planner and viewpoint):
 
-- ``success``: the tool tip came within the env's success tolerance (``EnvConfig``, 2 cm) of the
+- ``success``: the tool tip came within the success tolerance (``robot.trajectory.SUCCESS_TOLERANCE``, 2 cm) of the
   goal; ``success_10cm``: within 10 cm (the paper's code's threshold);
 - ``time_to_goal``: first time within the tolerance (s; empty when never);
 - ``path_length``: tool-tip path length (m);
@@ -40,11 +40,10 @@ import numpy as np
 
 from planners.base import make_planner
 from planners.registry import PLANNER_NAMES
-from robot.env import EnvConfig
 from robot.legibility import legibility_score
 from robot.limits import XARM6_LIMITS, motion_peaks
 from robot.scenario import Scenario
-from robot.trajectory import Trajectory
+from robot.trajectory import PAPER_SUCCESS_TOLERANCE, SUCCESS_TOLERANCE, Trajectory, first_arrival
 from robot.viewpoint import Viewpoint
 
 ROW_FIELDS = ("planner", "viewpoint", "seed", "success", "success_10cm", "time_to_goal", "path_length",
@@ -63,8 +62,8 @@ class EvaluationConfig:
     planners: tuple[str, ...] = PLANNER_NAMES
     viewpoints: tuple[str, ...] = ("side", "top")
     seed_base: int = 10_000  # held out: demos use 0-59, the SAC evaluation its own range
-    success_tolerance: float = EnvConfig.success_tolerance
-    paper_tolerance: float = EnvConfig.paper_success_tolerance
+    success_tolerance: float = SUCCESS_TOLERANCE
+    paper_tolerance: float = PAPER_SUCCESS_TOLERANCE
     # Equal timing: every path arrives when the expert's does (3 s of minimum-jerk motion reach
     # within 2 cm at about 2.4 s) and is held to the end of the 4 s episode.
     equal_arrival_time: float = 2.4
@@ -118,7 +117,7 @@ def speed_metrics(trajectory: Trajectory) -> dict[str, Any]:
 def equal_timing_legibility(trajectory: Trajectory, viewpoint: Viewpoint, config: EvaluationConfig) -> dict[str, float]:
     """Legibility (whole, and to goal) of the planner's path under the common time law; NaN where
     the path cannot be played within the limits by the common arrival time."""
-    from robot.timing import TimingError, equal_timing, first_arrival
+    from robot.timing import TimingError, equal_timing
 
     try:
         timed = equal_timing(trajectory, config.equal_arrival_time, config.equal_duration,

@@ -72,6 +72,7 @@ from robot.limits import XARM6_LIMITS, ArmLimits
 from robot.model import EFFORT_LIMITS, START_QPOS, forward_kinematics, joint_limits, load_model, rotation_angle
 from robot.reward import RewardConfig, reward_from_quantities
 from robot.scenario import Scenario, ScenarioSampling, sample_scenario
+from robot.trajectory import PAPER_SUCCESS_TOLERANCE, SUCCESS_TOLERANCE
 from robot.viewpoint import Viewpoint
 
 OBSERVATION_SIZE = 36
@@ -83,8 +84,8 @@ class EnvConfig:
     max_steps: int = 100
     control_mode: str = "torque"  # or "position"
     gravity_compensation: bool = True
-    success_tolerance: float = 0.02  # m; the paper's code used 0.1
-    paper_success_tolerance: float = 0.1
+    success_tolerance: float = SUCCESS_TOLERANCE  # 2 cm
+    paper_success_tolerance: float = PAPER_SUCCESS_TOLERANCE  # the paper's code's 10 cm
     terminate_on_success: bool = False
     velocity_scale: float = 0.1
     # Torque actions of +-1 command torque_scale x the effort limits (1 = the full range).

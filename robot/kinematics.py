@@ -10,7 +10,7 @@ import numpy as np
 
 from robot.model import START_QPOS, forward_kinematics, joint_limits, load_model, tool_tip_pose
 from robot.scenario import Scenario
-from robot.trajectory import Trajectory
+from robot.trajectory import SUCCESS_TOLERANCE, Trajectory, first_arrival
 
 
 @dataclass(frozen=True)
@@ -82,16 +82,18 @@ def minimum_jerk(s: np.ndarray) -> np.ndarray:
 
 
 def trajectory_from_joints(times: np.ndarray, joints: np.ndarray, scenario: Scenario, planner: str,
-                           model: mujoco.MjModel | None = None, success_tolerance: float = 0.02,
+                           model: mujoco.MjModel | None = None, success_tolerance: float = SUCCESS_TOLERANCE,
                            metadata: dict | None = None) -> Trajectory:
-    """Build a Trajectory from joint angles, filling in the tool-tip pose by forward kinematics."""
+    """Build a Trajectory from joint angles, filling in the tool-tip pose by forward kinematics;
+    it succeeds if the tool tip comes within ``success_tolerance`` of the goal."""
     model = model or load_model()
     data = mujoco.MjData(model)
     poses = [forward_kinematics(model, data, q) for q in joints]
     tips = np.array([p for p, _ in poses])
     quats = np.array([q for _, q in poses])
-    reached = bool(np.min(np.linalg.norm(tips - np.asarray(scenario.goal), axis=1)) <= success_tolerance)
-    return Trajectory(times, joints, tips, quats, scenario, planner, reached, metadata or {})
+    trajectory = Trajectory(times, joints, tips, quats, scenario, planner, False, metadata or {})
+    trajectory.success = first_arrival(trajectory, success_tolerance) is not None
+    return trajectory
 
 
 def straight_reach(scenario: Scenario, duration: float = 4.0, rate: float = 25.0,

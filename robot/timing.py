@@ -27,10 +27,10 @@ from functools import lru_cache
 import mujoco
 import numpy as np
 
-from robot.kinematics import minimum_jerk
+from robot.kinematics import minimum_jerk, trajectory_from_joints
 from robot.limits import XARM6_LIMITS, ArmLimits, MotionPeaks, motion_peaks
 from robot.model import forward_kinematics, load_model
-from robot.trajectory import Trajectory
+from robot.trajectory import SUCCESS_TOLERANCE, Trajectory, first_arrival
 
 
 class TimingError(ValueError):
@@ -80,21 +80,9 @@ def sample_period(trajectory: Trajectory) -> float:
 
 
 def _with_joints(trajectory: Trajectory, times: np.ndarray, joints: np.ndarray, metadata: dict,
-                 tolerance: float) -> Trajectory:
+                 tolerance: float = SUCCESS_TOLERANCE) -> Trajectory:
     """A trajectory on ``joints`` with its tool-tip pose by forward kinematics on the real model."""
-    model = _model()
-    data = mujoco.MjData(model)
-    poses = [forward_kinematics(model, data, q) for q in joints]
-    tips = np.array([p for p, _ in poses])
-    quats = np.array([q for _, q in poses])
-    reached = bool(np.min(np.linalg.norm(tips - np.asarray(trajectory.scenario.goal), axis=1)) <= tolerance)
-    return Trajectory(times, joints, tips, quats, trajectory.scenario, trajectory.planner, reached, metadata)
-
-
-def _success_tolerance() -> float:
-    from robot.env import EnvConfig  # the one place the 2 cm tolerance is defined
-
-    return EnvConfig().success_tolerance
+    return trajectory_from_joints(times, joints, trajectory.scenario, trajectory.planner, _model(), tolerance, metadata)
 
 
 # ---------------------------------------------------------------------------------- toppra
@@ -195,7 +183,7 @@ def retime_to_limits(trajectory: Trajectory, limits: ArmLimits = XARM6_LIMITS,
     for _ in range(config.attempts):
         times, joints = _toppra_joints(trajectory, limits, margin, config.grid_per_sample, period)
         joints = np.clip(joints, ranges[:, 0], ranges[:, 1])  # the spline may graze a range end between samples
-        after_traj = _with_joints(trajectory, times, joints, {}, _success_tolerance())
+        after_traj = _with_joints(trajectory, times, joints, {})
         after = motion_peaks(after_traj.times, after_traj.joints, after_traj.tip_positions, limits)
         if after.within_limits and interpolated_peaks(after_traj, config.check_rate, limits).within_limits:
             break
@@ -226,20 +214,12 @@ def _clamp_to_ranges(trajectory: Trajectory, limits: ArmLimits,
         raise TimingError(f"the {trajectory.planner} trajectory leaves a joint range by {math.degrees(excess):.2f} deg; "
                           "retiming cannot change where the arm goes")
     joints = np.clip(trajectory.joints, ranges[:, 0], ranges[:, 1])
-    clamped = _with_joints(trajectory, trajectory.times, joints, trajectory.metadata, _success_tolerance())
+    clamped = _with_joints(trajectory, trajectory.times, joints, trajectory.metadata)
     clamped.success = trajectory.success or clamped.success
     return clamped, excess
 
 
 # ---------------------------------------------------------------------------------- equal timing
-def first_arrival(trajectory: Trajectory, tolerance: float | None = None) -> int | None:
-    """Index of the first sample within ``tolerance`` of the goal (None if it never arrives)."""
-    tolerance = _success_tolerance() if tolerance is None else tolerance
-    distance = np.linalg.norm(trajectory.tip_positions - np.asarray(trajectory.scenario.goal), axis=1)
-    hits = np.flatnonzero(distance <= tolerance)
-    return int(hits[0]) if len(hits) else None
-
-
 def _arc_length(tips: np.ndarray, joints: np.ndarray, config: EqualTimingConfig) -> np.ndarray:
     """Cumulative arc length (m) along the samples: tool-tip distance plus the joint term."""
     step = (config.tip_arc_weight * np.linalg.norm(np.diff(tips, axis=0), axis=1)
@@ -267,7 +247,7 @@ def _tolerance_crossing(outside: np.ndarray, inside: np.ndarray, goal, radius: f
 
 
 def equal_timing(trajectory: Trajectory, arrival_time: float, duration: float, *,
-                 tolerance: float | None = None, limits: ArmLimits = XARM6_LIMITS,
+                 tolerance: float = SUCCESS_TOLERANCE, limits: ArmLimits = XARM6_LIMITS,
                  config: EqualTimingConfig = EqualTimingConfig()) -> Trajectory:
     """The path of ``trajectory`` up to its first arrival at the goal (or its end), traversed with
     minimum-jerk progress along its arc length, arriving at ``arrival_time`` and held there until
@@ -280,7 +260,6 @@ def equal_timing(trajectory: Trajectory, arrival_time: float, duration: float, *
     end = len(trajectory) - 1 if arrival is None else arrival
     if end < 1:
         raise TimingError("the trajectory starts at the goal: there is no path to time")
-    tolerance = _success_tolerance() if tolerance is None else tolerance
     joints = trajectory.joints[:end + 1].copy()
     tips = trajectory.tip_positions[:end + 1].copy()
     if arrival is not None:

@@ -17,6 +17,12 @@ import numpy as np
 from robot.files import atomic_write
 from robot.scenario import Scenario
 
+# A motion reaches its goal when the tool tip comes this close to it (3D): the env's
+# ``is_success`` (``robot.env.EnvConfig``), a trajectory's ``success``, its first arrival. The
+# paper's code counted 10 cm; the env and the evaluation report that too.
+SUCCESS_TOLERANCE = 0.02  # m
+PAPER_SUCCESS_TOLERANCE = 0.1  # m
+
 CSV_COLUMNS = (
     ["time"]
     + [f"joint{i}" for i in range(1, 7)]
@@ -137,3 +143,11 @@ class Trajectory:
 
         atomic_write(path, write)
         return path
+
+
+def first_arrival(trajectory: Trajectory, tolerance: float = SUCCESS_TOLERANCE) -> int | None:
+    """Index of the first sample with the tool tip within ``tolerance`` of the goal (3D; None if
+    it never arrives)."""
+    distance = np.linalg.norm(trajectory.tip_positions - np.asarray(trajectory.scenario.goal), axis=1)
+    hits = np.flatnonzero(distance <= tolerance)
+    return int(hits[0]) if len(hits) else None

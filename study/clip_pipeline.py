@@ -26,12 +26,11 @@ import numpy as np
 from robot.legibility import legibility_score
 from robot.limits import XARM6_LIMITS, motion_peaks
 from robot.render import OBJECT_PALETTE
-from robot.trajectory import Trajectory
+from robot.trajectory import SUCCESS_TOLERANCE, Trajectory, first_arrival
 from robot.viewpoint import Viewpoint
 from study.definition import ClipChecks, StudyDefinition
 
 COLOR_ASSIGNMENTS = (0, 1)
-SUCCESS_TOLERANCE = 0.02  # m: the env's default success tolerance (robot.env.EnvConfig)
 
 
 # ---------------------------------------------------------------------- colours
@@ -48,13 +47,6 @@ def assignment_colors(secret: bytes, motion_key: str, assignment: int) -> dict[s
 
 
 # ---------------------------------------------------------------------- timing
-def first_arrival(trajectory: Trajectory, tolerance: float = SUCCESS_TOLERANCE) -> int | None:
-    """Index of the first sample with the tool tip within ``tolerance`` of the goal (3D)."""
-    distance = np.linalg.norm(trajectory.tip_positions - np.asarray(trajectory.scenario.goal), axis=1)
-    hits = np.flatnonzero(distance <= tolerance)
-    return int(hits[0]) if len(hits) else None
-
-
 def held_to(trajectory: Trajectory, duration: float) -> Trajectory:
     """The trajectory lasting ``duration``: held at its final pose after it ends, cut where it is
     longer (the cut is recorded in the metadata)."""

@@ -10,7 +10,8 @@ from study_helpers import fast_study
 
 from planners.base import make_planner
 from robot.limits import motion_peaks
-from study.clip_pipeline import ClipCheck, assignment_colors, check_visibility, clip_samples, first_arrival, study_timed
+from robot.trajectory import first_arrival
+from study.clip_pipeline import ClipCheck, assignment_colors, check_visibility, clip_samples, study_timed
 from study.clip_specs import clip_specs
 from study.definition import ClipChecks, StudyDefinitionError, load_study, parse_study
 

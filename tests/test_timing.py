@@ -8,7 +8,8 @@ from planners.base import make_planner
 from robot.kinematics import straight_reach
 from robot.limits import XARM6_LIMITS, ArmLimits, motion_peaks
 from robot.scenario import Scenario
-from robot.timing import TimingError, equal_timing, first_arrival, interpolated_peaks, retime_to_limits, sample_period
+from robot.timing import TimingError, equal_timing, interpolated_peaks, retime_to_limits, sample_period
+from robot.trajectory import first_arrival
 from robot.viewpoint import Viewpoint
 
 
