@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from robot.files import atomic_write
+from robot.files import atomic_write, jsonable
 from robot.model import JOINT_NAMES, joint_limits, load_model
 from robot.paths import shipped
 from robot.scenario import Scenario, ScenarioSampling, sample_scenario
@@ -95,7 +95,7 @@ class Demonstration:
         atomic_write(path, lambda f: np.savez_compressed(
             f, format=np.array(FORMAT), times=self.times, joints=self.joints.astype(np.float32),
             scenario=np.array(self.scenario.to_json()), source=np.array(self.source),
-            info=np.array(json.dumps(_jsonable(self.info)))))
+            info=np.array(json.dumps(jsonable(self.info)))))
         return path
 
     @classmethod
@@ -359,13 +359,3 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    return value

@@ -15,11 +15,11 @@ import csv
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from robot.env import EnvConfig, LegibleReachEnv
+from robot.files import jsonable
 from robot.paths import shipped
 from robot.rollout import rollout
 from robot.scenario import Scenario
@@ -186,7 +186,7 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     from stable_baselines3.common.logger import configure as configure_logger
 
     model.set_logger(configure_logger(str(out_dir / "sb3_log"), ["csv"]))
-    (out_dir / "config.json").write_text(json.dumps({"seed": seed, "steps": steps, **_jsonable(asdict(config))}, indent=2))
+    (out_dir / "config.json").write_text(json.dumps({"seed": seed, "steps": steps, **jsonable(asdict(config))}, indent=2))
     callback = _make_callback(config, out_dir, buffer_path, curve_path, time.time(), wall_offset)
     model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=not resume,
                 progress_bar=progress_bar)
@@ -196,14 +196,6 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     save_checkpoint(model, out_dir, buffer_path)
     print(f"[sac] wrote {policy} and {curve_path}")
     return policy
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    return value
 
 
 # ---------------------------------------------------------------------- planners

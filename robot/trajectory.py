@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from robot.files import atomic_write
+from robot.files import atomic_write, jsonable
 from robot.scenario import Scenario
 
 # A motion reaches its goal when the tool tip comes this close to it (3D): the env's
@@ -90,7 +90,7 @@ class Trajectory:
             "success": bool(self.success),
             "duration": self.duration,
             "steps": len(self),
-            "metadata": self.metadata,
+            "metadata": jsonable(self.metadata),
         }
         atomic_write(path, lambda f: np.savez_compressed(
             f, times=self.times, joints=self.joints,

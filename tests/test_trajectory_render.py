@@ -37,6 +37,17 @@ def test_save_load_round_trip_and_csv(tmp_path, reach):
         Trajectory.load(tmp_path / "missing")
 
 
+def test_metadata_with_numpy_values_saves_as_plain_json(tmp_path, reach):
+    """Planners put NumPy numbers and arrays into a trajectory's metadata (robot.files.jsonable)."""
+    from dataclasses import replace
+
+    meta = {"peak": np.float32(1.5), "steps": np.int64(7), "kept": np.bool_(True), "told": ("side", 2),
+            "arrival": {"tip": np.array([0.5, 0.1, 0.01])}}
+    back = Trajectory.load(replace(reach, metadata=meta).save(tmp_path / "numpy"))
+    assert back.metadata == {"peak": 1.5, "steps": 7, "kept": True, "told": ["side", 2],
+                             "arrival": {"tip": [0.5, 0.1, 0.01]}}
+
+
 def test_trajectory_validates_shapes():
     with pytest.raises(ValueError, match="joints"):
         Trajectory(np.arange(3.0), np.zeros((3, 5)), np.zeros((3, 3)), np.zeros((3, 4)),
