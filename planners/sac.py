@@ -223,8 +223,7 @@ def policy_env_config(policy_path: str | Path) -> EnvConfig:
     """The env a policy was trained in, read from the ``config.json`` that ``train_sac`` writes
     beside it, so that a policy always runs on the dynamics it learned. A policy without one
     gets the current env; a config that names no ``version`` was trained on
-    ``LegibleReach-v0`` (and one from before the motor model, with no ``max_joint_speed``, on
-    ideal torque sources)."""
+    ``LegibleReach-v0`` (``EnvConfig.from_dict``)."""
     import json
 
     config_path = Path(policy_path).with_name("config.json")
@@ -234,12 +233,7 @@ def policy_env_config(policy_path: str | Path) -> EnvConfig:
         env = json.loads(config_path.read_text()).get("env", {})
     except json.JSONDecodeError as err:
         raise ValueError(f"{config_path} is not valid JSON ({err}); retrain or delete it") from err
-    dynamics = {key: env[key] for key in DYNAMICS_KEYS if key in env}
-    if "version" not in dynamics:
-        return EnvConfig.v0(**{"max_joint_speed": None, **dynamics})
-    if "start_qpos" in dynamics:
-        dynamics["start_qpos"] = tuple(dynamics["start_qpos"])
-    return EnvConfig(**dynamics)
+    return EnvConfig.from_dict({key: env[key] for key in DYNAMICS_KEYS if key in env})
 
 
 def tell_viewpoint(observation: np.ndarray, viewpoint: Viewpoint) -> np.ndarray:

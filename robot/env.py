@@ -59,7 +59,7 @@ Version history:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import gymnasium as gym
@@ -110,6 +110,16 @@ class EnvConfig:
         """``LegibleReach-v0``: motor model, no speed governor."""
         return cls(**{"limits": None, "version": "v0", **overrides})
 
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> EnvConfig:
+        """The config written as ``data`` (``asdict``, as a ``config.json`` holds it; lists are
+        read back as tuples). Fields left out take their defaults, except the version: a config
+        that names none was written before v1 and means ``LegibleReach-v0``, and one with no
+        ``max_joint_speed`` either predates the motor model (ideal torque sources)."""
+        if "version" not in data:
+            return cls.v0(**{"max_joint_speed": None, **data})
+        return cls(**data)
+
     def __post_init__(self) -> None:
         if self.control_mode not in ("torque", "position"):
             raise ValueError(f"control_mode must be 'torque' or 'position', got {self.control_mode!r}")
@@ -123,12 +133,14 @@ class EnvConfig:
             raise ValueError(f"version must be 'v0' or 'v1', got {self.version!r}")
         if not 0 < self.limit_margin <= 1:
             raise ValueError(f"limit_margin must lie in (0, 1], got {self.limit_margin}")
-        if isinstance(self.limits, dict):  # from a config.json
-            object.__setattr__(self, "limits", ArmLimits(**{k: _tuples(v) for k, v in self.limits.items()}))
-        for label, cls in (("sampling", ScenarioSampling), ("reward", RewardConfig)):
+        # From a config.json: nested configs arrive as dicts, tuples (start_qpos, gains) as lists.
+        for label, cls in (("limits", ArmLimits), ("sampling", ScenarioSampling), ("reward", RewardConfig)):
             value = getattr(self, label)
             if isinstance(value, dict):
                 object.__setattr__(self, label, cls(**{k: _tuples(v) for k, v in value.items()}))
+        for f in fields(self):
+            if isinstance(getattr(self, f.name), list):
+                object.__setattr__(self, f.name, _tuples(getattr(self, f.name)))
 
 
 def _tuples(value: Any) -> Any:

@@ -1,4 +1,6 @@
+import json
 import math
+from dataclasses import asdict
 
 import gymnasium as gym
 import mujoco
@@ -7,13 +9,14 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from robot.env import OBSERVATION_SIZE, EnvConfig, LegibleReachEnv
+from robot.files import jsonable
 from robot.kinematics import InverseKinematics
 from robot.limits import XARM6_LIMITS, motion_peaks
 from robot.model import START_QPOS
 from robot.reward import RewardConfig, reward_from_quantities
 from robot.rollout import rollout
 from robot.scenario import Scenario, ScenarioSampling, sample_scenario
-from robot.viewpoint import Viewpoint
+from robot.viewpoint import Viewpoint, ViewpointRange
 
 # Eq. 1 with the paper's constants, written out here rather than read from RewardConfig.
 PAPER_ALPHA = (6.0, 3.0, 0.5, 1.0)
@@ -164,6 +167,29 @@ def test_position_mode_tracks_joint_targets():
     for _ in range(25):
         env.step(target)
     assert np.abs(env.data.qpos[:6] - target).max() < 0.01
+
+
+@pytest.mark.parametrize("config", [
+    EnvConfig(),
+    EnvConfig.v0(),
+    EnvConfig(start_qpos=(0.1, -0.4, -0.5, 0.0, 0.9, 0.0), position_kp=(500.0,) * 6, max_joint_speed=None,
+              sampling=ScenarioSampling(viewpoints=("side",), viewpoint_range=ViewpointRange(azimuth=(-90.0, 0.0))),
+              reward=RewardConfig(legibility_weight=4.0)),
+], ids=["v1", "v0", "custom"])
+def test_a_config_survives_a_json_round_trip(config):
+    """config.json holds asdict(config) as JSON: every tuple comes back a list, every nested
+    config a dict; the config built from it is the original (a policy runs on what it learned)."""
+    data = json.loads(json.dumps(jsonable(asdict(config))))
+    assert EnvConfig.from_dict(data) == config
+    assert EnvConfig(**data) == config
+    hash(EnvConfig(**data))  # frozen and hashable, as the original
+
+
+def test_a_config_without_a_version_is_v0():
+    data = {key: value for key, value in jsonable(asdict(EnvConfig())).items() if key not in ("version", "limits")}
+    assert EnvConfig.from_dict(data) == EnvConfig.v0()
+    del data["max_joint_speed"]  # written before the motor model: ideal torque sources
+    assert EnvConfig.from_dict(data) == EnvConfig.v0(max_joint_speed=None)
 
 
 def test_bad_configuration_is_refused():
