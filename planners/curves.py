@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planners.sac import DATA
+from planners.sac import DATA, run_env_config
 
 DEFAULT_CURVES_ROOT = DATA / "sac"  # the shipped runs: seed*/curve.csv
 
@@ -20,6 +20,18 @@ def load_curves(root: Path = DEFAULT_CURVES_ROOT) -> dict[str, list[dict[str, fl
         if rows:
             curves[path.parent.name] = rows
     return curves
+
+
+def learning_curves_title(root: Path, curves: dict[str, list[dict[str, float]]]) -> str:
+    """The figure's title: the env the runs under ``root`` trained on (each run's config.json),
+    the seed count, and how far every seed got where some stopped early."""
+    env_ids = sorted({run_env_config(root / run).env_id for run in curves})
+    steps, _, _, counts = aggregate(curves, "mean_return")  # every column shares the steps and counts
+    title = f"SAC on {' and '.join(env_ids)}, mean ± SD over {len(curves)} seed(s)"
+    if counts.min() < len(curves):  # a seed that stopped early (resume it to fill the curve)
+        last_full = int(steps[np.flatnonzero(counts == len(curves))[-1]]) if (counts == len(curves)).any() else 0
+        title += f"\n(all {len(curves)} up to {last_full // 1000}K steps, fewer beyond)"
+    return title
 
 
 def steps_to_target(rows: list[dict[str, float]], target: float = 0.95,
@@ -67,7 +79,7 @@ def plot_learning_curves(root: Path = DEFAULT_CURVES_ROOT, out: Path | None = No
         raise FileNotFoundError(f"no learning curves under {root}/seed*/curve.csv; train with `legible train sac`")
     out = out or root / "learning_curves.png"
     fig, axes = plt.subplots(2, 1, figsize=(6.4, 6.0), sharex=True)
-    steps, _, _, counts = aggregate(curves, "mean_return")  # every column shares the steps and counts
+    steps, _, _, _ = aggregate(curves, "mean_return")  # every column shares the steps
     for ax, column, label in ((axes[0], "mean_return", "episode return"),
                               (axes[1], "success_rate", "success rate (2 cm)")):
         _, mean, sd, _ = aggregate(curves, column)
@@ -80,11 +92,7 @@ def plot_learning_curves(root: Path = DEFAULT_CURVES_ROOT, out: Path | None = No
     axes[1].legend(loc="lower right")
     axes[1].set_ylim(-0.02, 1.02)
     axes[1].set_xlabel("environment steps")
-    title = f"SAC on LegibleReach-v0, mean ± SD over {len(curves)} seed(s)"
-    if counts.min() < len(curves):  # a seed that stopped early (resume it to fill the curve)
-        last_full = int(steps[np.flatnonzero(counts == len(curves))[-1]]) if (counts == len(curves)).any() else 0
-        title += f"\n(all {len(curves)} up to {last_full // 1000}K steps, fewer beyond)"
-    axes[0].set_title(title)
+    axes[0].set_title(learning_curves_title(root, curves))
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)

@@ -32,6 +32,7 @@ LEGIBLE_POLICY = DATA / "sac-legible" / "seed0" / "policy.zip"
 LEGIBLE_TRAIN_HINT = "legible train sac --seed 0 --legibility-weight 4 --out data/sac-legible/seed0"
 CURVE_COLUMNS = ["timesteps", "wall_minutes", "mean_return", "success_rate", "success_rate_10cm",
                  "median_final_distance", "success_rate_side", "success_rate_top"]
+RUN_CONFIG = "config.json"  # in each run's folder: what it was trained with (train_sac)
 EVAL_SEED_BASE = 1_000_000  # evaluation scenarios never coincide with training resets
 
 
@@ -186,7 +187,7 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     from stable_baselines3.common.logger import configure as configure_logger
 
     model.set_logger(configure_logger(str(out_dir / "sb3_log"), ["csv"]))
-    (out_dir / "config.json").write_text(json.dumps({"seed": seed, "steps": steps, **jsonable(asdict(config))}, indent=2))
+    (out_dir / RUN_CONFIG).write_text(json.dumps({"seed": seed, "steps": steps, **jsonable(asdict(config))}, indent=2))
     callback = _make_callback(config, out_dir, buffer_path, curve_path, time.time(), wall_offset)
     model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=not resume,
                 progress_bar=progress_bar)
@@ -221,12 +222,17 @@ DYNAMICS_KEYS = ("version", "frame_skip", "max_steps", "gravity_compensation", "
 
 def policy_env_config(policy_path: str | Path) -> EnvConfig:
     """The env a policy was trained in, read from the ``config.json`` that ``train_sac`` writes
-    beside it, so that a policy always runs on the dynamics it learned. A policy without one
-    gets the current env; a config that names no ``version`` was trained on
-    ``LegibleReach-v0`` (``EnvConfig.from_dict``)."""
+    beside it, so that a policy always runs on the dynamics it learned."""
+    return run_env_config(Path(policy_path).parent)
+
+
+def run_env_config(run_dir: str | Path) -> EnvConfig:
+    """The env a training run (``policy.zip``, ``curve.csv``, ...) used, from its
+    ``config.json``. A run without one gets the current env; a config that names no
+    ``version`` was trained on ``LegibleReach-v0`` (``EnvConfig.from_dict``)."""
     import json
 
-    config_path = Path(policy_path).with_name("config.json")
+    config_path = Path(run_dir) / RUN_CONFIG
     if not config_path.exists():
         return EnvConfig()
     try:

@@ -110,6 +110,11 @@ class EnvConfig:
         """``LegibleReach-v0``: motor model, no speed governor."""
         return cls(**{"limits": None, "version": "v0", **overrides})
 
+    @property
+    def env_id(self) -> str:
+        """The Gymnasium id of the env this config makes (``LegibleReach-v1``, ``-v0``)."""
+        return f"LegibleReach-{self.version}"
+
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> EnvConfig:
         """The config written as ``data`` (``asdict``, as a ``config.json`` holds it; lists are

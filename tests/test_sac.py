@@ -179,6 +179,23 @@ def test_learning_curve_plot(trained, tmp_path):
     assert rows[0]["seeds"] == "1"
 
 
+def test_learning_curves_are_titled_with_the_env_the_runs_trained_on(trained, tmp_path):
+    import json
+    import shutil
+
+    from planners.curves import learning_curves_title, load_curves
+
+    out, _ = trained
+    assert "SAC on LegibleReach-v1, mean ± SD over 1 seed(s)" in learning_curves_title(out.parent, load_curves(out.parent))
+    old = tmp_path / "seed0"  # a run from before v1: its config.json names no version
+    old.mkdir()
+    shutil.copy(out / "curve.csv", old / "curve.csv")
+    config = json.loads((out / "config.json").read_text())
+    del config["env"]["version"]
+    (old / "config.json").write_text(json.dumps(config))
+    assert learning_curves_title(tmp_path, load_curves(tmp_path)).startswith("SAC on LegibleReach-v0,")
+
+
 def test_steps_to_target_is_the_first_evaluation_that_stays_above_it():
     from planners.curves import steps_to_target
 
