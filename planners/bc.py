@@ -284,6 +284,11 @@ class BCPlanner:
 
     name = "bc"
 
+    @classmethod
+    def artefacts(cls) -> tuple[Path, ...]:
+        """The trained model's folder (``legible train bc``)."""
+        return (DEFAULT_BC_DIR,)
+
     def __init__(self, model_dir: str | Path | None = None, model: BCModel | None = None,
                  env_config: EnvConfig | None = None, record_rate: float = 250.0, **overrides: Any):
         torch.set_num_threads(1)

@@ -271,6 +271,13 @@ class ExpertReplayPlanner:
 
     name = "expert"
 
+    @classmethod
+    def artefacts(cls) -> tuple[Path, ...]:
+        """The recorded demonstrations it replays (``legible demos``)."""
+        from planners.demos import DEFAULT_DEMOS_DIR
+
+        return (DEFAULT_DEMOS_DIR,)
+
     def __init__(self, demos_dir: str | Path | None = None, config: ReplayConfig = ReplayConfig(),
                  expert: ExpertConfig = ExpertConfig(), env_config: EnvConfig | None = None,
                  require_demos: bool = False, **expert_overrides: Any):

@@ -1,10 +1,16 @@
 """The shipped planners, by name: the one list every command, the evaluation and the viewer derive
 theirs from. Each entry is imported only when asked for, so a missing optional artefact (say, an
-untrained SAC policy) never breaks the other planners."""
+untrained SAC policy) never breaks the other planners.
+
+Every planner class says which shipped files its motions depend on (``artefacts()``: its
+recorded or trained artefacts at their default paths; none for pure code), so that the shipped
+clips' fingerprint (``study.shipped_clips``) follows a retrained planner without a list of its own.
+"""
 
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 from typing import Any
 
 # name -> "module:factory"; the factory takes keyword options and returns a Planner.
@@ -21,11 +27,22 @@ SHIPPED = {
 PLANNER_NAMES = tuple(SHIPPED)
 
 
-def build(name: str, **kwargs: Any) -> Any:
-    """The planner called ``name``, built with ``kwargs`` (no limit check: see ``planners.base``)."""
+def planner_class(name: str) -> Any:
+    """The class (factory) of the planner called ``name``, imported now."""
     try:
         target = SHIPPED[name]
     except KeyError:
         raise ValueError(f"unknown planner {name!r}; choose from {', '.join(PLANNER_NAMES)}") from None
     module_name, attr = target.split(":")
-    return getattr(importlib.import_module(module_name), attr)(**kwargs)
+    return getattr(importlib.import_module(module_name), attr)
+
+
+def build(name: str, **kwargs: Any) -> Any:
+    """The planner called ``name``, built with ``kwargs`` (no limit check: see ``planners.base``)."""
+    return planner_class(name)(**kwargs)
+
+
+def artefacts(name: str) -> tuple[Path, ...]:
+    """The shipped files (or folders) the motions of planner ``name`` depend on, as it loads them
+    by default; () for a planner that is pure code. Nothing is loaded: the paths may not exist."""
+    return tuple(Path(path) for path in planner_class(name).artefacts())

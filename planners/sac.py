@@ -258,6 +258,11 @@ class SACPlanner:
     default_policy = DEFAULT_POLICY
     train_hint = TRAIN_HINT
 
+    @classmethod
+    def artefacts(cls) -> tuple[Path, ...]:
+        """The policy and its run's config.json (the dynamics it runs on, ``policy_env_config``)."""
+        return (cls.default_policy, cls.default_policy.parent / RUN_CONFIG)
+
     def __init__(self, policy_path: str | Path | None = None, env_config: EnvConfig | None = None):
         _configure_torch(1)
         policy_path = policy_path or self.default_policy

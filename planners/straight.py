@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from robot.kinematics import InverseKinematics, straight_reach
 from robot.scenario import Scenario
 from robot.trajectory import Trajectory
@@ -9,6 +11,11 @@ from robot.trajectory import Trajectory
 
 class StraightPlanner:
     name = "straight"
+
+    @classmethod
+    def artefacts(cls) -> tuple[Path, ...]:
+        """None: the straight reach is pure code."""
+        return ()
 
     def __init__(self, duration: float = 4.0):
         self.duration = duration

@@ -5,7 +5,8 @@ colour assignments of every motion, named by goal colour) and ``manifest.json``,
 each motion's *fingerprint* to its files and check results. The fingerprint covers everything
 that made the pixels: the clip's design (planner, viewpoint, scene, take), the study's timing,
 clip length and render settings, the source of ``robot/``, ``planners/`` and the clip pipeline,
-and the planner's artefacts (demonstrations, BC model, SAC policy). A retrained planner or a
+and the planner's artefacts (demonstrations, BC model, SAC policy: whatever the planner class
+names, ``planners.registry.artefacts``). A retrained planner or a
 changed renderer changes the fingerprint, so its clips are rendered again instead of served
 stale; motions whose fingerprint still matches are copied under fresh opaque ids.
 
@@ -27,6 +28,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from robot.paths import shipped_root
 from study.definition import StudyDefinition
 
 if TYPE_CHECKING:
@@ -41,17 +43,9 @@ MANIFEST_FORMAT = "legible-shipped-clips/1"
 # planners' code and the pipeline that times, colours and checks the clips.
 CODE_SOURCES = ("robot", "planners", "study/clip_pipeline.py")
 CODE_SUFFIXES = (".py", ".xml", ".stl", ".obj", ".png")
-# Each planner's trained or recorded artefacts, relative to the repository root; a planner not
-# named here has none (the straight reach is pure code).
-PLANNER_ARTEFACTS: dict[str, tuple[str, ...]] = {
-    "expert": ("data/demos",),
-    "bc": ("data/bc",),
-    "sac": ("data/sac/seed0/policy.zip", "data/sac/seed0/config.json"),
-    "rlmix": ("data/sac/seed0/policy.zip", "data/sac/seed0/config.json"),
-}
 
 
-def _files(root: Path, entries: tuple[str, ...], suffixes: tuple[str, ...] | None = None) -> list[Path]:
+def _files(root: Path, entries: tuple[str | Path, ...], suffixes: tuple[str, ...] | None = None) -> list[Path]:
     out: list[Path] = []
     for entry in entries:
         path = root / entry
@@ -74,8 +68,13 @@ def code_fingerprint(root: Path = REPO_ROOT) -> str:
     return _digest(root, _files(root, CODE_SOURCES, CODE_SUFFIXES))
 
 
-def artefact_fingerprint(planner: str, root: Path = REPO_ROOT) -> str:
-    return _digest(root, _files(root, PLANNER_ARTEFACTS.get(planner, ())))
+def artefact_fingerprint(planner: str) -> str:
+    """The planner's artefacts (``planners.registry.artefacts``), named relative to the shipped
+    root, so that a checkout and an installed wheel agree."""
+    from planners.registry import artefacts
+
+    root = shipped_root()
+    return _digest(root, _files(root, artefacts(planner)))
 
 
 def motion_fingerprint(spec: ClipSpec, definition: StudyDefinition, code: str, artefacts: str) -> str:
@@ -98,7 +97,7 @@ class Fingerprints:
 
     def __call__(self, spec: ClipSpec) -> str:
         if spec.planner not in self._artefacts:
-            self._artefacts[spec.planner] = artefact_fingerprint(spec.planner, self.root)
+            self._artefacts[spec.planner] = artefact_fingerprint(spec.planner)
         return motion_fingerprint(spec, self.definition, self.code, self._artefacts[spec.planner])
 
 

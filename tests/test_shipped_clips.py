@@ -7,14 +7,25 @@ import pytest
 from sqlmodel import Session, select
 from study_helpers import fast_study
 
-from study import shipped_clips
+from planners import registry
+from planners.demos import DEFAULT_DEMOS_DIR
+from planners.sac import DEFAULT_POLICY, RUN_CONFIG, RLMixLegiblePlanner, SACLegiblePlanner
+from planners.straight import StraightPlanner
 from study.catalogue import build_catalogue
 from study.clip_pipeline import assignment_colors
 from study.clip_specs import clip_specs
 from study.db import make_engine
 from study.definition import load_study
 from study.models import Clip
-from study.shipped_clips import MANIFEST, SHIPPED_CLIPS_DIR, Fingerprints, code_fingerprint, load_manifest, ship
+from study.shipped_clips import (
+    MANIFEST,
+    SHIPPED_CLIPS_DIR,
+    Fingerprints,
+    artefact_fingerprint,
+    code_fingerprint,
+    load_manifest,
+    ship,
+)
 
 
 class Unplannable:
@@ -31,7 +42,7 @@ def tiny(tmp_path, monkeypatch):
     artefact = tmp_path / "policy.bin"
     artefact.write_bytes(b"trained weights, version 1")
     # Give the straight planner an artefact, as a trained planner has one.
-    monkeypatch.setitem(shipped_clips.PLANNER_ARTEFACTS, "straight", (str(artefact),))
+    monkeypatch.setattr(StraightPlanner, "artefacts", classmethod(lambda cls: (artefact,)))
     study = fast_study(slug="tiny", planners=("straight",), viewpoints=("side",), scenarios=load_study().scenarios[:1],
                        practice=None, attention=None)
     out = ship(study, tmp_path / "shipped", workers=1)
@@ -66,6 +77,25 @@ def test_a_retrained_planner_renders_its_clips_again(tiny):
     report = build_catalogue(engine, study, tmp_path / "clips", color_secret="deployment",
                              shipped_dir=tmp_path / "shipped", workers=1)
     assert report.shipped == [] and len(report.built) == 2
+
+
+def test_the_fingerprint_follows_the_artefacts_each_planner_loads(tmp_path, monkeypatch):
+    """The artefacts come from the planner classes: every registered planner's default files,
+    the sac-legible policy included (its clips go stale when it is retrained)."""
+    assert registry.artefacts("sac") == registry.artefacts("rlmix") == (DEFAULT_POLICY, DEFAULT_POLICY.parent / RUN_CONFIG)
+    assert registry.artefacts("expert") == (DEFAULT_DEMOS_DIR,) and registry.artefacts("straight") == ()
+    run = tmp_path / "sac-legible" / "seed0"
+    run.mkdir(parents=True)
+    (run / "policy.zip").write_bytes(b"trained weights, version 1")
+    (run / RUN_CONFIG).write_text("{}")
+    for planner in (SACLegiblePlanner, RLMixLegiblePlanner):
+        monkeypatch.setattr(planner, "default_policy", run / "policy.zip")
+    before = {name: artefact_fingerprint(name) for name in ("sac-legible", "rlmix-legible")}
+    assert before["sac-legible"] == before["rlmix-legible"] != artefact_fingerprint("straight")
+    (run / "policy.zip").write_bytes(b"trained weights, version 2")
+    assert all(artefact_fingerprint(name) != fingerprint for name, fingerprint in before.items())
+    (run / RUN_CONFIG).write_text('{"env": {"version": "v1"}}')  # the dynamics it runs on count too
+    assert artefact_fingerprint("sac-legible") not in set(before.values())
 
 
 def test_the_code_fingerprint_covers_the_robot_and_planner_sources(tmp_path):
