@@ -15,11 +15,11 @@ import csv
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from robot.env import EnvConfig, LegibleReachEnv
+from robot.files import jsonable
 from robot.paths import shipped
 from robot.rollout import rollout
 from robot.scenario import Scenario
@@ -38,6 +38,7 @@ CONTINUOUS_POLICY = DATA / RUN_FOLDERS["continuous"] / "seed0" / "policy.zip"
 CONTINUOUS_TRAIN_HINT = "legible train sac --seed 0 --continuous-views"
 CURVE_COLUMNS = ["timesteps", "wall_minutes", "mean_return", "success_rate", "success_rate_10cm",
                  "median_final_distance", "success_rate_side", "success_rate_top"]
+RUN_CONFIG = "config.json"  # in each run's folder: what it was trained with (train_sac)
 EVAL_SEED_BASE = 1_000_000  # evaluation scenarios never coincide with training resets
 
 
@@ -206,7 +207,7 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     from stable_baselines3.common.logger import configure as configure_logger
 
     model.set_logger(configure_logger(str(out_dir / "sb3_log"), ["csv"]))
-    (out_dir / "config.json").write_text(json.dumps({"seed": seed, "steps": steps, **_jsonable(asdict(config))}, indent=2))
+    (out_dir / RUN_CONFIG).write_text(json.dumps({"seed": seed, "steps": steps, **jsonable(asdict(config))}, indent=2))
     callback = _make_callback(config, out_dir, buffer_path, curve_path, time.time(), wall_offset)
     model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=not resume,
                 progress_bar=progress_bar)
@@ -216,14 +217,6 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     save_checkpoint(model, out_dir, buffer_path)
     print(f"[sac] wrote {policy} and {curve_path}")
     return policy
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    return value
 
 
 # ---------------------------------------------------------------------- planners
@@ -249,25 +242,24 @@ DYNAMICS_KEYS = ("version", "frame_skip", "max_steps", "gravity_compensation", "
 
 def policy_env_config(policy_path: str | Path) -> EnvConfig:
     """The env a policy was trained in, read from the ``config.json`` that ``train_sac`` writes
-    beside it, so that a policy always runs on the dynamics it learned. A policy without one
-    gets the current env; a config that names no ``version`` was trained on
-    ``LegibleReach-v0`` (and one from before the motor model, with no ``max_joint_speed``, on
-    ideal torque sources)."""
+    beside it, so that a policy always runs on the dynamics it learned."""
+    return run_env_config(Path(policy_path).parent)
+
+
+def run_env_config(run_dir: str | Path) -> EnvConfig:
+    """The env a training run (``policy.zip``, ``curve.csv``, ...) used, from its
+    ``config.json``. A run without one gets the current env; a config that names no
+    ``version`` was trained on ``LegibleReach-v0`` (``EnvConfig.from_dict``)."""
     import json
 
-    config_path = Path(policy_path).with_name("config.json")
+    config_path = Path(run_dir) / RUN_CONFIG
     if not config_path.exists():
         return EnvConfig()
     try:
         env = json.loads(config_path.read_text()).get("env", {})
     except json.JSONDecodeError as err:
         raise ValueError(f"{config_path} is not valid JSON ({err}); retrain or delete it") from err
-    dynamics = {key: env[key] for key in DYNAMICS_KEYS if key in env}
-    if "version" not in dynamics:
-        return EnvConfig.v0(**{"max_joint_speed": None, **dynamics})
-    if "start_qpos" in dynamics:
-        dynamics["start_qpos"] = tuple(dynamics["start_qpos"])
-    return EnvConfig(**dynamics)
+    return EnvConfig.from_dict({key: env[key] for key in DYNAMICS_KEYS if key in env})
 
 
 def tell_viewpoint(observation: np.ndarray, viewpoint: Viewpoint) -> np.ndarray:
@@ -285,6 +277,11 @@ class SACPlanner:
     name = "sac"
     default_policy = DEFAULT_POLICY
     train_hint = TRAIN_HINT
+
+    @classmethod
+    def artefacts(cls) -> tuple[Path, ...]:
+        """The policy and its run's config.json (the dynamics it runs on, ``policy_env_config``)."""
+        return (cls.default_policy, cls.default_policy.parent / RUN_CONFIG)
 
     def __init__(self, policy_path: str | Path | None = None, env_config: EnvConfig | None = None):
         _configure_torch(1)

@@ -59,7 +59,7 @@ Version history:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import gymnasium as gym
@@ -72,6 +72,7 @@ from robot.limits import XARM6_LIMITS, ArmLimits
 from robot.model import EFFORT_LIMITS, START_QPOS, forward_kinematics, joint_limits, load_model, rotation_angle
 from robot.reward import RewardConfig, reward_from_quantities
 from robot.scenario import Scenario, ScenarioSampling, sample_scenario
+from robot.trajectory import PAPER_SUCCESS_TOLERANCE, SUCCESS_TOLERANCE
 from robot.viewpoint import Viewpoint
 
 OBSERVATION_SIZE = 36
@@ -83,8 +84,8 @@ class EnvConfig:
     max_steps: int = 100
     control_mode: str = "torque"  # or "position"
     gravity_compensation: bool = True
-    success_tolerance: float = 0.02  # m; the paper's code used 0.1
-    paper_success_tolerance: float = 0.1
+    success_tolerance: float = SUCCESS_TOLERANCE  # 2 cm
+    paper_success_tolerance: float = PAPER_SUCCESS_TOLERANCE  # the paper's code's 10 cm
     terminate_on_success: bool = False
     velocity_scale: float = 0.1
     # Torque actions of +-1 command torque_scale x the effort limits (1 = the full range).
@@ -109,6 +110,21 @@ class EnvConfig:
         """``LegibleReach-v0``: motor model, no speed governor."""
         return cls(**{"limits": None, "version": "v0", **overrides})
 
+    @property
+    def env_id(self) -> str:
+        """The Gymnasium id of the env this config makes (``LegibleReach-v1``, ``-v0``)."""
+        return f"LegibleReach-{self.version}"
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> EnvConfig:
+        """The config written as ``data`` (``asdict``, as a ``config.json`` holds it; lists are
+        read back as tuples). Fields left out take their defaults, except the version: a config
+        that names none was written before v1 and means ``LegibleReach-v0``, and one with no
+        ``max_joint_speed`` either predates the motor model (ideal torque sources)."""
+        if "version" not in data:
+            return cls.v0(**{"max_joint_speed": None, **data})
+        return cls(**data)
+
     def __post_init__(self) -> None:
         if self.control_mode not in ("torque", "position"):
             raise ValueError(f"control_mode must be 'torque' or 'position', got {self.control_mode!r}")
@@ -122,12 +138,14 @@ class EnvConfig:
             raise ValueError(f"version must be 'v0' or 'v1', got {self.version!r}")
         if not 0 < self.limit_margin <= 1:
             raise ValueError(f"limit_margin must lie in (0, 1], got {self.limit_margin}")
-        if isinstance(self.limits, dict):  # from a config.json
-            object.__setattr__(self, "limits", ArmLimits(**{k: _tuples(v) for k, v in self.limits.items()}))
-        for label, cls in (("sampling", ScenarioSampling), ("reward", RewardConfig)):
+        # From a config.json: nested configs arrive as dicts, tuples (start_qpos, gains) as lists.
+        for label, cls in (("limits", ArmLimits), ("sampling", ScenarioSampling), ("reward", RewardConfig)):
             value = getattr(self, label)
             if isinstance(value, dict):
                 object.__setattr__(self, label, cls(**{k: _tuples(v) for k, v in value.items()}))
+        for f in fields(self):
+            if isinstance(getattr(self, f.name), list):
+                object.__setattr__(self, f.name, _tuples(getattr(self, f.name)))
 
 
 def _tuples(value: Any) -> Any:
