@@ -101,8 +101,12 @@ class ClipChecks:
     # pixels shows (the arm covers none of it at the start pose).
     min_visible_fraction: float = 0.5
     # Visibility is checked until the tool tip comes this close to the goal as the observer sees
-    # it (m): from there on the arm is at the goal and covering it is what arriving looks like.
-    arrival_radius: float = 0.05
+    # it (m): from there on the gripper is over the goal and covering it is what arriving looks
+    # like. 7 cm = the gripper's footprint around the tip (4.5 cm, robot/assets/xarm6.xml) plus
+    # the objects' radius (2.5 cm): seen from the top, SAC's gripper covers half the near goal
+    # with its tip 5.1-5.4 cm away, 0.3 s (native) to 0.9 s (equal timing) before it lands. A
+    # forearm covering an object from farther away (the check's reason) still fails.
+    arrival_radius: float = 0.07
 
 
 @dataclass(frozen=True)

@@ -121,3 +121,15 @@ def test_stored_definitions_read_back_with_their_timing():
     for key in ("checks", "timing", "clip_seconds", "arrival_seconds", "planner_options"):  # stored before these existed
         del old[key]
     assert study_from_dict(old) == replace(study, checks=ClipChecks(), timing="native", clip_seconds=4.0)
+
+
+def test_visibility_ends_where_the_gripper_footprint_reaches_the_object():
+    """The check's arrival radius is the gripper's footprint around the tool tip plus the
+    object's radius, from the MuJoCo model: closer than that, covering the goal is landing on it."""
+    from robot.model import load_model
+
+    model = load_model()
+    footprint = max(max(model.geom(name).size[0], model.geom(name).size[1]) + abs(model.geom(name).pos[1])
+                    for name in ("gripper_body", "gripper_finger_left", "gripper_finger_right"))
+    radius = model.geom("goal_object").size[0]
+    assert ClipChecks().arrival_radius == pytest.approx(footprint + radius, abs=1e-9)
