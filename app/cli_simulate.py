@@ -86,7 +86,7 @@ def register(app: typer.Typer) -> None:
 
             def on_progress(stage: str, done: int, total: int) -> None:
                 if stage not in tasks:
-                    tasks[stage] = progress.add_task("planning the clips' motions" if stage == "planning"
+                    tasks[stage] = progress.add_task("fetching the clips' motions" if stage == "motions"
                                                      else f"{participants} model participants: trials", total=total)
                 progress.update(tasks[stage], completed=done, total=total)
                 step = max(1, total // 20)

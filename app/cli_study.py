@@ -36,8 +36,9 @@ def _definition(study: Path | None, repetitions: int | None = None):
 def build_with_progress(engine, definition, clips_dir: Path, force: bool = False, planners: dict | None = None,
                         allow_weak: bool = False, workers: int | None = None, color_secret: str | None = None):
     """Render the study's missing clips with a progress bar and a line per clip (which shows in
-    a log file too); report planners that do not load and clips that fail their checks."""
-    from study.catalogue import build_catalogue
+    a log file too), each stored with the motion it shows (``study.clip_motions``); report
+    planners that do not load and clips that fail their checks."""
+    from study.clip_motions import build_catalogue_with_motions
 
     # color_secret: the deployment's (Settings.resolve_color_secret, beside the token); None
     # draws a fresh one for this build.
@@ -54,13 +55,20 @@ def build_with_progress(engine, definition, clips_dir: Path, force: bool = False
             progress.console.print(f"[yellow]skipping planner {err.planner}[/]: it does not load ({err.reason}).\n"
                                    f"  To produce it: {err.hint}")
 
-        report = build_catalogue(engine, definition, clips_dir, planners=planners, force=force,
-                                 on_progress=on_progress, on_missing=on_missing, color_secret=color_secret,
-                                 allow_weak=allow_weak, workers=workers)
+        report, motions = build_catalogue_with_motions(
+            engine, definition, clips_dir, planners=planners, force=force, on_progress=on_progress,
+            on_missing=on_missing, color_secret=color_secret, allow_weak=allow_weak, workers=workers)
         progress.update(task, description="clip catalogue ready", completed=len(report.built),
                         total=max(len(report.built), 1))
     console.print(f"clips: {len(report.built) - len(report.shipped)} rendered, {len(report.shipped)} from the "
                   f"shipped clips, {len(report.reused)} reused, under {clips_dir}")
+    if motions.planned_again:
+        console.print(f"motions: {motions.planned_again} shipped clip(s) came without their trajectory; planned again "
+                      "for model participants (same planners and code, by the shipped fingerprint)")
+    if motions.missing:
+        console.print(f"[yellow]{len(motions.missing)} clip(s) have no stored motion[/] (built before motions were "
+                      "kept with the clips), so model participants cannot watch them: `legible clips build --force` "
+                      "renders them again. " + "; ".join(motions.missing[:5]))
     if report.refused:
         console.print(f"[red]{len(report.refused)} clip(s) refused[/] (they fail the clip checks; "
                       "`legible clips build --allow-weak` keeps them): " + "; ".join(report.refused))

@@ -10,13 +10,12 @@ simulated: left out of the human aggregates, marked in the CSV.
 
 Where the motion comes from. The participant API says nothing about a clip, by design; a model
 needs the motion it shows. The simulator asks the researcher API, with the token: the study's
-clips (planner, viewpoint, scene, fps; ``/api/researcher/studies/{slug}/clips``) and, per trial,
-which clip it shows in which colours (``/api/researcher/sessions/{id}/trials/{id}/stimulus``).
-The catalogue keeps no trajectory beside a clip, so the simulator plans each clip's motion
-once, locally, with the same planners and study timing the catalogue rendered it with (run it
-from the checkout that serves the study); a motion whose length disagrees with its clip's is
-reported. Nothing else is read from the server's disk, so the simulator works against any URL
-whose token it holds.
+clips (``/api/researcher/studies/{slug}/clips``), the trajectory each motion was rendered from,
+stored with its clip on the server (``/api/researcher/clips/{id}/motion``, ``study.clip_motions``;
+fetched once per motion, both colour renderings share it) and, per trial, which clip it shows
+in which colours (``/api/researcher/sessions/{id}/trials/{id}/stimulus``). Nothing is planned or
+read from disk here, so the simulator works against any URL whose token it holds, from any
+machine. A motion whose length disagrees with its clip's is reported.
 
 The waits are real (``asyncio.sleep``): the server flags an answer sooner after playback start
 than its pause time as implausible, so a model that does not wait is caught like a script.
@@ -25,7 +24,6 @@ than its pause time as implausible, so a model that does not wait is caught like
 from __future__ import annotations
 
 import asyncio
-import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -37,7 +35,7 @@ from study.model_observer import Decision, ModelParticipant, ObserverConfig, Sti
 
 SIMULATED_HEADER = "X-Legible-Simulated"
 USER_AGENT = "legible-model-participant/1"
-# A clip whose re-planned motion differs in length by more than this (s) from the clip: warned.
+# A clip whose stored motion differs in length by more than this (s) from the clip: warned.
 DURATION_TOLERANCE_S = 0.1
 
 
@@ -71,40 +69,28 @@ class SimulationReport:
 
 
 # ---------------------------------------------------------------------- motions
-def shown_motion(planner, scenario, definition):
-    """The motion a clip shows: the planner's, on the study's timing and clip length, as the
-    catalogue renders it (``study.clip_pipeline.study_timed``)."""
-    from study.clip_pipeline import study_timed
-
-    return study_timed(planner.plan(scenario), definition)
-
-
-def plan_clips(clips: list[dict[str, Any]], definition, planners: dict | None = None,
-               on_progress: Callable[[int, int, str], None] | None = None) -> tuple[dict[str, tuple], list[str]]:
-    """clip id -> (trajectory, viewpoint, fps, duration) for every clip, each distinct motion
-    planned once; and warnings (motions whose length disagrees with their clip's)."""
-    from robot.scenario import Scenario
+async def fetch_motions(api: _Api, clips: list[dict[str, Any]],
+                        on_progress: Callable[[int, int], None] | None = None) -> tuple[dict[str, tuple], list[str]]:
+    """clip id -> (trajectory, viewpoint, fps, duration) for every clip, each motion fetched once
+    from the server; and warnings (motions whose length disagrees with their clip's)."""
     from robot.viewpoint import Viewpoint
-    from study.catalogue import load_planner
+    from study.clip_motions import trajectory_from_json
 
-    motions: dict[tuple, Any] = {}
-    out, warnings, loaded = {}, [], {}
-    for k, clip in enumerate(clips):
+    by_motion: dict[str, list[dict[str, Any]]] = {}
+    for clip in clips:
+        by_motion.setdefault(clip.get("motion_id") or clip["clip_id"], []).append(clip)
+    out: dict[str, tuple] = {}
+    warnings: list[str] = []
+    for k, group in enumerate(by_motion.values()):
+        motion = await api.call("GET", f"/api/researcher/clips/{group[0]['clip_id']}/motion", researcher=True)
+        trajectory = trajectory_from_json(motion)
+        for clip in group:
+            if abs(trajectory.duration - clip["duration"]) > DURATION_TOLERANCE_S:
+                warnings.append(f"clip {clip['clip_id']}: its stored motion lasts {trajectory.duration:.2f} s, the "
+                                f"clip {clip['duration']:.2f} s")
+            out[clip["clip_id"]] = (trajectory, Viewpoint.parse(clip["viewpoint"]), clip["fps"], clip["duration"])
         if on_progress:
-            on_progress(k, len(clips), f"planning clip {k + 1}/{len(clips)}")
-        key = (clip["planner"], json.dumps(clip["scenario_detail"], sort_keys=True))
-        if key not in motions:
-            if clip["planner"] not in loaded:
-                loaded[clip["planner"]] = load_planner(clip["planner"], planners)
-            scenario = Scenario.from_dict(clip["scenario_detail"])
-            motions[key] = shown_motion(loaded[clip["planner"]], scenario, definition)
-        trajectory = motions[key]
-        if abs(trajectory.duration - clip["duration"]) > DURATION_TOLERANCE_S:
-            warnings.append(f"clip {clip['clip_id']}: the re-planned motion lasts {trajectory.duration:.2f} s, the "
-                            f"clip {clip['duration']:.2f} s (are the planners the server's?)")
-        out[clip["clip_id"]] = (trajectory, Viewpoint.parse(clip["viewpoint"]), clip["fps"], clip["duration"])
-    if on_progress:
-        on_progress(len(clips), len(clips), "motions planned")
+            on_progress(k + 1, len(by_motion))
     return out, warnings
 
 
@@ -186,7 +172,7 @@ async def _take_trial(api: _Api, base: str, trial_id: str, decision: Decision, d
 
 # ---------------------------------------------------------------------- many
 async def simulate(url: str, token: str, definition, participants: int, seed: int = 0,
-                   config: ObserverConfig = ObserverConfig(), planners: dict | None = None,
+                   config: ObserverConfig = ObserverConfig(),
                    on_progress: Callable[[str, int, int], None] | None = None,
                    request_timeout_s: float = 60.0) -> SimulationReport:
     """Run ``participants`` model participants concurrently against the study at ``url``.
@@ -206,11 +192,11 @@ async def simulate(url: str, token: str, definition, participants: int, seed: in
         if not clips:
             raise SimulationError(f"study {slug!r} has no clips at {url}")
 
-        def planning(done: int, total: int, _text: str) -> None:
+        def fetching(done: int, total: int) -> None:
             if on_progress:
-                on_progress("planning", done, total)
+                on_progress("motions", done, total)
 
-        motions, warnings = await asyncio.to_thread(plan_clips, clips, definition, planners, planning)
+        motions, warnings = await fetch_motions(api, clips, fetching)
         trials_done = 0
         expected = participants * (len(definition.slots()) + (definition.practice is not None)
                                    + (definition.attention is not None))

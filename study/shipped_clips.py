@@ -1,8 +1,10 @@
 """Clips shipped with the code, so that a fresh clone serves the default study at once.
 
 ``data/shipped_clips/<study slug>/`` holds the study's clips (H.264, yuv420p, faststart; both
-colour assignments of every motion, named by goal colour) and ``manifest.json``, which maps
-each motion's *fingerprint* to its files and check results. The fingerprint covers everything
+colour assignments of every motion, named by goal colour), the trajectory each motion was
+rendered from (``motion-<id>.npz`` + ``.json``, the Trajectory contract; model participants watch
+it, ``study.clip_motions``) and ``manifest.json``, which maps each motion's *fingerprint* to its
+files, its trajectory and its check results. The fingerprint covers everything
 that made the pixels: the clip's design (planner, viewpoint, scene, take), the study's timing,
 clip length and render settings, the source of ``robot/``, ``planners/`` and the clip pipeline,
 and the planner's artefacts (demonstrations, BC model, SAC policy). A retrained planner or a
@@ -35,7 +37,8 @@ if TYPE_CHECKING:
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SHIPPED_CLIPS_DIR = REPO_ROOT / "data" / "shipped_clips"
 MANIFEST = "manifest.json"
-MANIFEST_FORMAT = "legible-shipped-clips/1"
+MANIFEST_FORMAT = "legible-shipped-clips/1"  # entries gained "trajectory" (optional: older sets lack it)
+WORK_FORMAT = "clips-with-motions/1"
 # What makes a clip's pixels besides its planner's artefacts: the robot model and renderer, the
 # planners' code and the pipeline that times, colours and checks the clips.
 CODE_SOURCES = ("robot", "planners", "study/clip_pipeline.py")
@@ -110,14 +113,23 @@ def load_manifest(folder: Path) -> dict[str, Any]:
     if data.get("format") != MANIFEST_FORMAT:
         return {}
     return {fp: entry for fp, entry in data["motions"].items()
-            if all((Path(folder) / name).exists() for name in entry["files"].values())}
+            if all((Path(folder) / name).exists() for name in _entry_files(entry))}
+
+
+def _entry_files(entry: dict[str, Any]) -> list[str]:
+    """Every file a manifest entry names: its clips and, where shipped, its trajectory (.npz + .json)."""
+    names = list(entry["files"].values())
+    if entry.get("trajectory"):
+        names += [entry["trajectory"], str(Path(entry["trajectory"]).with_suffix(".json"))]
+    return names
 
 
 def _build_fingerprint(definition: StudyDefinition) -> str:
     """Everything a ship build's clips depend on (code, every planner's artefacts, the study)."""
     planners = sorted({spec_planner for spec_planner in definition.planners}
                       | {extra.planner for extra in (definition.practice, definition.attention) if extra})
-    parts = [code_fingerprint(), json.dumps(definition.to_dict(), sort_keys=True)]
+    # WORK_FORMAT: a work folder from before motions were stored beside the clips starts afresh.
+    parts = [WORK_FORMAT, code_fingerprint(), json.dumps(definition.to_dict(), sort_keys=True)]
     parts += [artefact_fingerprint(name) for name in planners]
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()
 
@@ -131,7 +143,8 @@ def ship(definition: StudyDefinition, out_dir: Path = SHIPPED_CLIPS_DIR, workers
     checks is shipped with its failures (a deployment's build refuses it unless allowed)."""
     from sqlmodel import Session, select
 
-    from study.catalogue import build_catalogue, clip_specs
+    from study.catalogue import clip_specs
+    from study.clip_motions import build_catalogue_with_motions, copy_motion
     from study.db import make_engine
     from study.models import Clip
 
@@ -145,11 +158,14 @@ def ship(definition: StudyDefinition, out_dir: Path = SHIPPED_CLIPS_DIR, workers
         work.mkdir(parents=True, exist_ok=True)
         stamp.write_text(expected)
         engine = make_engine(f"sqlite:///{work / 'ship.db'}")
-        report = build_catalogue(engine, definition, work / "clips", shipped_dir=None, workers=workers,
-                                 allow_weak=True, on_progress=lambda done, total, text: print(text, flush=True))
+        report, motion_report = build_catalogue_with_motions(
+            engine, definition, work / "clips", shipped_dir=None, workers=workers, allow_weak=True,
+            on_progress=lambda done, total, text: print(text, flush=True))
         engine.dispose()
         if report.missing:
             raise SystemExit(f"not shipping: planners {sorted(report.missing)} do not load")
+        if motion_report.missing:  # a resumed work folder from before trajectories were stored
+            raise SystemExit(f"not shipping: no trajectory for {motion_report.missing[:3]}...; delete {work} and ship again")
         for label in report.weak:
             print(f"warning: shipping a clip that fails its checks: {label}", flush=True)
         fingerprints = Fingerprints(definition)
@@ -171,6 +187,8 @@ def ship(definition: StudyDefinition, out_dir: Path = SHIPPED_CLIPS_DIR, workers
                 "width": clip.width, "height": clip.height, "media_type": clip.media_type,
                 "planner_success": clip.planner_success, "timing": clip.timing,
                 "check": stored.get(spec.motion_key)})
+            if "trajectory" not in entry:
+                entry["trajectory"] = copy_motion(work / "clips", clip, staging / f"motion-{clip.motion_id}").name
             name = f"{clip.id}.{definition.render.format}"
             shutil.copyfile(work / "clips" / clip.filename, staging / name)
             entry["files"][f"goal_{clip.goal_color}"] = name
@@ -195,8 +213,8 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     target = ship(load_study(args.study), workers=args.workers, work_dir=args.work_dir)
     size = sum(p.stat().st_size for p in target.iterdir())
-    print(f"shipped {len(list(target.glob('*.mp4')) + list(target.glob('*.webm')))} clips "
-          f"({size / 1e6:.1f} MB) to {target}")
+    print(f"shipped {len(list(target.glob('*.mp4')) + list(target.glob('*.webm')))} clips and "
+          f"{len(list(target.glob('motion-*.npz')))} trajectories ({size / 1e6:.1f} MB) to {target}")
 
 
 if __name__ == "__main__":

@@ -86,3 +86,47 @@ def test_the_shipped_clips_match_the_default_study_as_it_is():
                        "regenerate them: python -m study.shipped_clips")
     size = sum(p.stat().st_size for p in (SHIPPED_CLIPS_DIR / study.slug).iterdir())
     assert size < 8e6, f"shipped clips take {size / 1e6:.1f} MB; keep them to a few MB"
+
+
+def test_shipped_motions_travel_with_their_clips(tiny):
+    """A shipped motion carries the trajectory it was rendered from; a fresh build stores it with
+    the copied clips (nothing is planned); a shipped set from before trajectories were shipped gets
+    its motion planned again, the same one."""
+    import numpy as np
+
+    from planners.base import make_planner
+    from robot.scenario import Scenario
+    from robot.trajectory import Trajectory
+    from study.clip_motions import build_catalogue_with_motions, load_motion
+    from study.clip_pipeline import study_timed
+
+    study, out, _, tmp_path = tiny
+    manifest = json.loads((out / MANIFEST).read_text())
+    (entry,) = manifest["motions"].values()
+    shipped = Trajectory.load(out / entry["trajectory"])
+    (spec,) = clip_specs(study)
+    expected = study_timed(make_planner("straight").plan(Scenario.from_dict(json.loads(spec.scenario_json))), study)
+    np.testing.assert_allclose(shipped.tip_positions, expected.tip_positions)
+    engine = make_engine(f"sqlite:///{tmp_path / 'fresh.db'}")
+    report, motions = build_catalogue_with_motions(engine, study, tmp_path / "clips", planners={"straight": Unplannable()},
+                                                   shipped_dir=tmp_path / "shipped", workers=1)
+    assert len(report.shipped) == 2 and (motions.shipped, motions.stored, motions.missing) == (1, 0, [])
+    with Session(engine) as session:
+        clips = list(session.exec(select(Clip)))
+    for clip in clips:
+        np.testing.assert_array_equal(load_motion(tmp_path / "clips", clip).tip_positions, shipped.tip_positions)
+    engine.dispose()
+
+    # An older shipped set: no trajectory in its manifest.
+    del entry["trajectory"]
+    (out / MANIFEST).write_text(json.dumps(manifest))
+    engine = make_engine(f"sqlite:///{tmp_path / 'older.db'}")
+    report, motions = build_catalogue_with_motions(engine, study, tmp_path / "older-clips",
+                                                   shipped_dir=tmp_path / "shipped", workers=1)
+    assert len(report.shipped) == 2 and motions.planned_again == 1 and motions.missing == []
+    with Session(engine) as session:
+        clip = session.exec(select(Clip)).first()
+    again = load_motion(tmp_path / "older-clips", clip)
+    np.testing.assert_allclose(again.tip_positions, shipped.tip_positions)
+    assert "planned_again" in again.metadata
+    engine.dispose()

@@ -26,7 +26,7 @@ from study_helpers import (
 )
 
 from app.simulate import simulate
-from study.catalogue import build_catalogue
+from study.clip_motions import build_catalogue_with_motions
 from study.db import make_engine
 from study.design import study_order, williams_rows
 from study.model_observer import ObserverConfig
@@ -101,7 +101,8 @@ def test_model_participants_take_the_study(tmp_path, database):
     definition = fast_study(slug="pilot", planners=("expert", "sac"), scenarios=fast_study().scenarios[:2],
                             clip_seconds=CLIP_SECONDS, arrival_seconds=CLIP_SECONDS)
     # every planner is played by the straight reach here, so no clip can pass the legibility-gap check
-    build_catalogue(engine, definition, tmp_path / "clips", planners=straight_planners(CLIP_SECONDS), allow_weak=True)
+    build_catalogue_with_motions(engine, definition, tmp_path / "clips", planners=straight_planners(CLIP_SECONDS),
+                                 allow_weak=True)
     server = start_server(tmp_path, port, TOKEN, url, schema)
     try:
         # Marking a session simulated needs the token.
@@ -113,8 +114,7 @@ def test_model_participants_take_the_study(tmp_path, database):
         human = _human_session(base, "pilot", engine)
 
         report = asyncio.run(simulate(base, TOKEN, definition, PARTICIPANTS, seed=5,
-                                      config=ObserverConfig(lapse_rate=0.2),
-                                      planners=straight_planners(CLIP_SECONDS)))
+                                      config=ObserverConfig(lapse_rate=0.2)))
         assert [p.error for p in report.participants] == [None] * PARTICIPANTS
         assert report.completed == PARTICIPANTS and report.warnings == []
         # Real time: each participant took at least as long as its clips played (up to its pauses).
@@ -212,8 +212,8 @@ fps = 5
 
 
 def test_simulate_command(tmp_path):
-    """`legible study simulate` against a served study file: plans the clips' motions with the
-    study's own planners, reads the token from the data directory, logs, prints the prediction."""
+    """`legible study simulate` against a served study file: fetches the clips' motions from the
+    server, reads the token from the data directory, logs, prints the prediction."""
     import subprocess
     import sys
 
@@ -224,7 +224,7 @@ def test_simulate_command(tmp_path):
     definition = load_study(study_file)
     url = f"sqlite:///{tmp_path / 'study.db'}"
     engine = make_engine(url)
-    build_catalogue(engine, definition, tmp_path / "clips")  # the shipped straight planner, as `legible serve`
+    build_catalogue_with_motions(engine, definition, tmp_path / "clips")  # the shipped straight planner, as `legible serve`
     (tmp_path / "token").write_text(TOKEN + "\n")
     port = free_port()
     server = start_server(tmp_path, port, TOKEN, url)

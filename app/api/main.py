@@ -16,7 +16,7 @@ from fastapi.staticfiles import StaticFiles
 from sqlalchemy.engine import Engine
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from app.api.routers import pages, participant, researcher
+from app.api.routers import motions, pages, participant, researcher
 from app.api.settings import Settings
 from study.db import make_engine
 from study.service import ServiceError
@@ -154,6 +154,7 @@ def create_app(settings: Settings | None = None, engine: Engine | None = None) -
 
     app.include_router(participant.router)
     app.include_router(researcher.router)
+    app.include_router(motions.router)  # a clip's motion, for model participants (token)
     app.include_router(pages.router)
     app.mount("/static", StaticFiles(directory=settings.static_dir), name="static")
     _offline_docs(app)
