@@ -128,7 +128,10 @@ function fillTables(result) {
   $("progress").textContent = `${p.participants} participants, ${p.consented} consented, ${p.completed} completed, ` +
     `${p.counted} counted; ${p.trials_answered} of ${p.trials_total} trials answered; ${p.excluded} excluded ` +
     `(attention check); ${p.flagged_trials} flagged trials.` +
-    (result.populations.simulated ? ` Not counted here: ${result.populations.simulated} model participants (simulated).` : "");
+    (!result.populations.simulated ? "" : result.population === "all"
+      ? ` Counted here with the people: ${result.populations.simulated} model participants (simulated; the study ` +
+        "file sets include_simulated)."
+      : ` Not counted here: ${result.populations.simulated} model participants (simulated).`);
   const people = $("participants").querySelector("tbody");
   people.replaceChildren();
   for (const person of result.participants) {

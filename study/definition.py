@@ -128,6 +128,9 @@ class StudyDefinition:
     exclude_implausible_timing: bool = True
     # Aggregates count completed participants only unless this is true.
     include_partial: bool = False
+    # Aggregates count people only unless this is true: then model participants (legible study
+    # simulate) are counted with them. A results request's ?participants= overrides it.
+    include_simulated: bool = False
     practice: ExtraClip | None = None
     attention: ExtraClip | None = None
     questionnaire: tuple[Question, ...] = ()
@@ -244,6 +247,13 @@ def _seconds(value: Any, where: str, low: float, high: float) -> float:
     return float(value)
 
 
+def _flag(table: dict, key: str, default: bool = False) -> bool:
+    value = table.get(key, default)
+    if not isinstance(value, bool):
+        raise StudyDefinitionError(f"[study].{key} must be true or false; got {value!r}")
+    return value
+
+
 def _checks(data: Any) -> ClipChecks:
     if not isinstance(data, dict):
         raise StudyDefinitionError("[checks] must be a table")
@@ -334,6 +344,7 @@ def parse_study(data: dict[str, Any]) -> StudyDefinition:
         exclude_replayed=bool(study.get("exclude_replayed", True)),
         exclude_implausible_timing=bool(study.get("exclude_implausible_timing", True)),
         include_partial=bool(study.get("include_partial", False)),
+        include_simulated=_flag(study, "include_simulated"),
         practice=_extra(data.get("practice"), "[practice]"), attention=_extra(data.get("attention"), "[attention]"),
         questionnaire=tuple(questions), render=spec, timing=timing, clip_seconds=clip_seconds,
         arrival_seconds=arrival_seconds, checks=_checks(data.get("checks") or {}),

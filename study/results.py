@@ -7,9 +7,11 @@ check (``exclude_failed_attention``), trials whose clip was started more than on
 (``exclude_replayed``: a reload during playback) and answers whose timing cannot have happened
 (``exclude_implausible_timing``); the flagged trials are listed either way.
 
-Model participants (``Participant.simulated``, ``legible study simulate``) are never mixed into
-the people's aggregates: ``population`` picks whose trials are counted, ``human`` (the default),
-``simulated`` (the model's predicted Fig. 7) or ``all``; the progress says how many of each."""
+Model participants (``Participant.simulated``, ``legible study simulate``) are not mixed into
+the people's aggregates unless asked: ``population`` picks whose trials are counted, ``human``,
+``simulated`` (the model's predicted Fig. 7) or ``all``; left out, it is the study file's choice
+(``[study] include_simulated``: ``all`` when true, else ``human``, the default). The progress
+says how many of each."""
 
 from __future__ import annotations
 
@@ -48,10 +50,16 @@ def trial_exclusion(definition: StudyDefinition, trial: Trial) -> str | None:
     return None
 
 
-def results(session: Session, study: Study, population: str = "human") -> dict[str, Any]:
+def default_population(definition: StudyDefinition) -> str:
+    """Whose trials the aggregates count when a request does not say: the study file's choice."""
+    return "all" if definition.include_simulated else "human"
+
+
+def results(session: Session, study: Study, population: str | None = None) -> dict[str, Any]:
+    definition = definition_of(study)
+    population = default_population(definition) if population is None else population
     if population not in POPULATIONS:
         raise ValueError(f"population must be one of {', '.join(POPULATIONS)}, got {population!r}")
-    definition = definition_of(study)
     every_row = joined_trials(session, study)
     simulated_ids = {person.id for _, _, person in every_row if person.simulated}
     human_ids = {person.id for _, _, person in every_row if not person.simulated}
@@ -121,7 +129,8 @@ def results(session: Session, study: Study, population: str = "human") -> dict[s
         "planners": list(definition.planners), "viewpoints": list(definition.viewpoints),
         "scenarios": names, "conditions": conditions, "condition_variants": condition_variants,
         "ci_method": CI_METHOD, "population": population,
-        "counting": {"participants": population,"include_partial": definition.include_partial,
+        "counting": {"participants": population, "include_simulated": definition.include_simulated,
+                     "include_partial": definition.include_partial,
                      "exclude_failed_attention": definition.exclude_failed_attention,
                      "exclude_replayed": definition.exclude_replayed,
                      "exclude_implausible_timing": definition.exclude_implausible_timing},

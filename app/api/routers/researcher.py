@@ -20,9 +20,10 @@ CSV_RESPONSE = {200: {"content": {"text/csv": {"schema": {"type": "string"}}},
                       "description": "one row per trial (spreadsheet-safe)"}}
 Slug = Annotated[str, Path(max_length=64, pattern=r"^[a-z0-9][a-z0-9_-]*$")]
 OpaqueId = Annotated[str, Path(max_length=64, pattern=r"^[A-Za-z0-9_\-]+$")]
-Population = Annotated[str, Query(pattern="^(" + "|".join(POPULATIONS) + ")$",
-                                  description="whose trials the aggregates count: human (default: people only), "
-                                              "simulated (model participants only) or all")]
+Population = Annotated[str | None, Query(pattern="^(" + "|".join(POPULATIONS) + ")$",
+                                         description="whose trials the aggregates count: human (people only), "
+                                                     "simulated (model participants only) or all; default: the "
+                                                     "study file's ([study] include_simulated: all, else human)")]
 
 
 @router.get("/studies")
@@ -37,7 +38,7 @@ def studies(db: DB):
 
 @router.get("/studies/{slug}/results")
 @releases_db
-def study_results(slug: Slug, db: DB, participants: Population = "human"):
+def study_results(slug: Slug, db: DB, participants: Population = None):
     return results(db, service.get_study(db, slug), population=participants)
 
 
