@@ -39,6 +39,31 @@ def _fetch_results(url: str, token: str, slug: str) -> dict:
     return response.json()
 
 
+def simulate_with_progress(url: str, token: str, definition, participants: int, seed: int = 0, config=None):
+    """``app.simulate.simulate`` with a progress bar per stage (motions, trials), logged to the
+    ``legible.simulate`` logger every 5%; raises SimulationError or OSError."""
+    from app.simulate import simulate
+    from study.model_observer import ObserverConfig
+
+    with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=console) as progress:
+        tasks: dict[str, int] = {}
+        last_logged: dict[str, int] = {}
+
+        def on_progress(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                tasks[stage] = progress.add_task("fetching the clips' motions" if stage == "motions"
+                                                 else f"{participants} model participants: trials", total=total)
+            progress.update(tasks[stage], completed=done, total=total)
+            step = max(1, total // 20)
+            if done == total or done - last_logged.get(stage, -step) >= step:
+                last_logged[stage] = done
+                log.info("%s %d/%d", stage, done, total)
+
+        return asyncio.run(simulate(url, token, definition, participants, seed, config or ObserverConfig(),
+                                    on_progress=on_progress))
+
+
 def register(app: typer.Typer) -> None:
     study_app = typer.Typer(help="Pilot a study with model participants.", no_args_is_help=True)
     app.add_typer(study_app, name="study")
@@ -61,7 +86,7 @@ def register(app: typer.Typer) -> None:
         from dataclasses import replace
 
         from app.cli_study import _definition
-        from app.simulate import SimulationError, simulate
+        from app.simulate import SimulationError
         from study.model_observer import ObserverConfig
 
         definition = _definition(study)
@@ -79,28 +104,12 @@ def register(app: typer.Typer) -> None:
         log.addHandler(handler)
         log.setLevel(logging.INFO)
         log.info("simulating %d participants against %s, study %s, seed %d", participants, url, definition.slug, seed)
-        with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                      console=console) as progress:
-            tasks: dict[str, int] = {}
-            last_logged: dict[str, int] = {}
-
-            def on_progress(stage: str, done: int, total: int) -> None:
-                if stage not in tasks:
-                    tasks[stage] = progress.add_task("fetching the clips' motions" if stage == "motions"
-                                                     else f"{participants} model participants: trials", total=total)
-                progress.update(tasks[stage], completed=done, total=total)
-                step = max(1, total // 20)
-                if done == total or done - last_logged.get(stage, -step) >= step:
-                    last_logged[stage] = done
-                    log.info("%s %d/%d", stage, done, total)
-
-            try:
-                report = asyncio.run(simulate(url, secret, definition, participants, seed, config,
-                                              on_progress=on_progress))
-            except (SimulationError, OSError) as err:
-                console.print(f"[red]simulation failed:[/] {err}")
-                log.info("failed: %s", err)
-                raise typer.Exit(1) from None
+        try:
+            report = simulate_with_progress(url, secret, definition, participants, seed, config)
+        except (SimulationError, OSError) as err:
+            console.print(f"[red]simulation failed:[/] {err}")
+            log.info("failed: %s", err)
+            raise typer.Exit(1) from None
         for warning in report.warnings:
             console.print(f"[yellow]warning:[/] {warning}")
             log.info("warning: %s", warning)

@@ -34,10 +34,12 @@ def _definition(study: Path | None, repetitions: int | None = None):
 
 
 def build_with_progress(engine, definition, clips_dir: Path, force: bool = False, planners: dict | None = None,
-                        allow_weak: bool = False, workers: int | None = None, color_secret: str | None = None):
+                        allow_weak: bool = False, workers: int | None = None, color_secret: str | None = None,
+                        **options):
     """Render the study's missing clips with a progress bar and a line per clip (which shows in
     a log file too), each stored with the motion it shows (``study.clip_motions``); report
-    planners that do not load and clips that fail their checks."""
+    planners that do not load and clips that fail their checks. ``options`` go to
+    ``build_catalogue`` (``shipped_dir``). Returns the catalogue's and the motions' reports."""
     from study.clip_motions import build_catalogue_with_motions
 
     # color_secret: the deployment's (Settings.resolve_color_secret, beside the token); None
@@ -57,7 +59,7 @@ def build_with_progress(engine, definition, clips_dir: Path, force: bool = False
 
         report, motions = build_catalogue_with_motions(
             engine, definition, clips_dir, planners=planners, force=force, on_progress=on_progress,
-            on_missing=on_missing, color_secret=color_secret, allow_weak=allow_weak, workers=workers)
+            on_missing=on_missing, color_secret=color_secret, allow_weak=allow_weak, workers=workers, **options)
         progress.update(task, description="clip catalogue ready", completed=len(report.built),
                         total=max(len(report.built), 1))
     console.print(f"clips: {len(report.built) - len(report.shipped)} rendered, {len(report.shipped)} from the "
@@ -74,7 +76,7 @@ def build_with_progress(engine, definition, clips_dir: Path, force: bool = False
                       "`legible clips build --allow-weak` keeps them): " + "; ".join(report.refused))
     elif report.weak:
         console.print(f"[yellow]{len(report.weak)} weak clip(s) kept (--allow-weak):[/] " + "; ".join(report.weak))
-    return report
+    return report, motions
 
 
 def _settings(data_dir: Path, **changes):
@@ -151,7 +153,7 @@ def register(app: typer.Typer) -> None:
         settings = _settings(data_dir)
         engine = make_engine(settings.resolved_database_url(), settings.database_schema, data_dir,
                              sqlite_synchronous=settings.sqlite_synchronous)
-        report = build_with_progress(engine, definition, settings.clips_dir, force=force, allow_weak=allow_weak,
+        report, _ = build_with_progress(engine, definition, settings.clips_dir, force=force, allow_weak=allow_weak,
                                      workers=workers, color_secret=settings.resolve_color_secret())
         console.print(f"study {definition.slug!r} in {describe_url(settings.resolved_database_url())}")
         if report.missing:

@@ -72,6 +72,11 @@ def _digest(root: Path, files: list[Path]) -> str:
     return digest.hexdigest()
 
 
+def files_fingerprint(entries: tuple[str | Path, ...], root: Path = REPO_ROOT) -> str:
+    """The fingerprint of files and folders (absolute, or relative to ``root``); missing ones are left out."""
+    return _digest(root, _files(root, tuple(str(entry) for entry in entries)))
+
+
 def code_fingerprint(root: Path = REPO_ROOT) -> str:
     return _digest(root, _files(root, CODE_SOURCES, CODE_SUFFIXES))
 
