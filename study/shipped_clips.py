@@ -15,7 +15,8 @@ The shipped files are public: whoever holds the repository can tell which shippe
 which condition. A deployment that must rule that out renders its own clips
 (``legible clips build --force``, or ``build_catalogue(..., shipped_dir=None)``).
 
-Regenerate after changing a planner or the renderer: ``python -m study.shipped_clips``.
+Regenerate after changing a planner or the renderer: ``python -m study.shipped_clips`` (every
+shipped study file: the paper's study under native and under equal timing; ``--study FILE`` for one).
 """
 
 from __future__ import annotations
@@ -208,18 +209,22 @@ def ship(definition: StudyDefinition, out_dir: Path = SHIPPED_CLIPS_DIR, workers
 
 
 def main(argv: list[str] | None = None) -> None:
-    from study.definition import load_study
+    from study.definition import STUDY_FILES_DIR, load_study
 
-    parser = argparse.ArgumentParser(description="Render the study's clips afresh and ship them under data/shipped_clips/.")
-    parser.add_argument("--study", type=Path, default=None, help="study file (default: the paper's study)")
+    parser = argparse.ArgumentParser(description="Render the studies' clips afresh and ship them under data/shipped_clips/.")
+    parser.add_argument("--study", type=Path, action="append", default=None,
+                        help="study file (repeat; default: every shipped study, study/*.toml: the paper's study under "
+                             "native and under equal timing, so that `legible reproduce` renders neither)")
     parser.add_argument("--workers", type=int, default=None, help="render processes (default: one per core)")
     parser.add_argument("--work-dir", type=Path, default=REPO_ROOT / "data" / "runtime" / "ship",
-                        help="where the build happens (an interrupted run resumes there)")
+                        help="where the builds happen, one folder per study (an interrupted run resumes there)")
     args = parser.parse_args(argv)
-    target = ship(load_study(args.study), workers=args.workers, work_dir=args.work_dir)
-    size = sum(p.stat().st_size for p in target.iterdir())
-    print(f"shipped {len(list(target.glob('*.mp4')) + list(target.glob('*.webm')))} clips and "
-          f"{len(list(target.glob('motion-*.npz')))} trajectories ({size / 1e6:.1f} MB) to {target}")
+    for path in args.study or sorted(STUDY_FILES_DIR.glob("*.toml")):
+        definition = load_study(path)
+        target = ship(definition, workers=args.workers, work_dir=args.work_dir / definition.slug)
+        size = sum(p.stat().st_size for p in target.iterdir())
+        print(f"shipped {len(list(target.glob('*.mp4')) + list(target.glob('*.webm')))} clips and "
+              f"{len(list(target.glob('motion-*.npz')))} trajectories ({size / 1e6:.1f} MB) to {target}")
 
 
 if __name__ == "__main__":

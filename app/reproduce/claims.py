@@ -7,7 +7,8 @@ other; where a condition is pooled over the views, the participant's mean over t
 is the Wilcoxon signed-rank test (``scipy.stats.wilcoxon``, zero differences dropped), one-sided
 where the paper claims a direction. "About the same" is tested for equivalence with two
 one-sided Wilcoxon signed-rank tests (TOST) within +-``EQUIVALENCE_MARGIN`` of the reference's
-mean score; "roughly 15 % above" holds when the lift is significant and lies between half and
+mean score, and the mean difference must lie within that margin too (the Wilcoxon tests locate
+the pseudo-median, the figure shows means); "roughly 15 % above" holds when the lift is significant and lies between half and
 twice the paper's. Every test is at alpha = 0.05, not corrected for the number of tests. The
 training claims (Fig. 5) are read from the SAC runs' learning curves and the held-out
 evaluation.
@@ -35,7 +36,7 @@ PAPER_FINAL_RETURN = -50.0  # "converged ... to around -50"
 RETURN_RANGE = (-75.0, -25.0)  # "around -50": within +-50%
 TEST_NAME = ("Wilcoxon signed-rank test (scipy.stats.wilcoxon), paired across model participants; "
              f"equivalence: two one-sided Wilcoxon tests (TOST) within ±{EQUIVALENCE_MARGIN:.0%} of the reference's "
-             f"mean; alpha = {ALPHA}, no correction for multiple tests")
+             f"mean, and the mean difference within that margin; alpha = {ALPHA}, no correction for multiple tests")
 
 Cells = dict[str, dict[tuple[str, str], float]]  # participant -> (planner, viewpoint) -> score
 
@@ -139,12 +140,13 @@ def study_claims(study: dict) -> list[Claim]:
         margin = EQUIVALENCE_MARGIN * expert.mean()
         p_eq, p_diff = equivalence_p(bc - expert, margin), wilcoxon_p(bc - expert)
         lift = bc.mean() / expert.mean() - 1 if expert.mean() else math.nan
-        if p_eq < ALPHA:
+        if p_eq < ALPHA and abs(bc.mean() - expert.mean()) < margin:
             verdict, why = "holds", f"BC's mean is within ±{EQUIVALENCE_MARGIN:.0%} of the expert's ({lift:+.0%})"
         elif p_diff < ALPHA:
             verdict, why = "does not hold", f"BC scores {'below' if lift < 0 else 'above'} the expert ({lift:+.0%})"
         else:
-            verdict, why = "not supported", f"neither a difference nor equivalence is significant ({lift:+.0%})"
+            verdict, why = "not supported", (f"neither a difference nor equivalence within ±{margin:.3f} is shown "
+                                             f"({lift:+.0%})")
         out.append(Claim("bc-equals-expert", claim, "Sec. IV-B, Fig. 7", timing,
                          _pair_text(bc, expert, ("BC", "expert")),
                          f"equivalence within ±{margin:.3f}: {_fmt_p(p_eq)}; difference (two-sided): {_fmt_p(p_diff)}",
@@ -156,9 +158,9 @@ def study_claims(study: dict) -> list[Claim]:
         p_up, p_diff = wilcoxon_p(bc - expert, "greater"), wilcoxon_p(bc - expert)
         d = float((bc - expert).mean())
         if p_up < ALPHA:
-            verdict, why = "holds", f"BC is {d:+.3f} above the expert from the top"
+            verdict, why = "holds", f"BC is {d:.3f} above the expert from the top"
         elif p_diff < ALPHA:
-            verdict, why = "does not hold", f"BC is {d:+.3f} below the expert from the top"
+            verdict, why = "does not hold", f"BC is {abs(d):.3f} below the expert from the top"
         else:
             verdict, why = "not supported", f"no significant difference from the top ({d:+.3f})"
         out.append(Claim("bc-top", claim, "Sec. IV-B", timing, _pair_text(bc, expert, ("BC top", "expert top")),
@@ -219,12 +221,13 @@ def study_claims(study: dict) -> list[Claim]:
         margin = EQUIVALENCE_MARGIN * sac.mean()
         p_eq, p_diff = equivalence_p(mix - sac, margin), wilcoxon_p(mix - sac)
         d = float((mix - sac).mean())
-        if p_eq < ALPHA:
+        if p_eq < ALPHA and abs(d) < margin:
             verdict, why = "holds", f"within ±{EQUIVALENCE_MARGIN:.0%} of SAC from the side ({d:+.3f})"
         elif p_diff < ALPHA:
             verdict, why = "does not hold", f"RL-Mix differs from SAC from the side ({d:+.3f})"
         else:
-            verdict, why = "not supported", f"neither a difference nor equivalence is significant ({d:+.3f})"
+            verdict, why = "not supported", (f"neither a difference nor equivalence within ±{margin:.3f} is shown "
+                                             f"(mean difference {d:+.3f})")
         out.append(Claim("rlmix-side", claim, "Sec. IV-B", timing, _pair_text(mix, sac, ("RL-Mix side", "SAC side")),
                          f"equivalence within ±{margin:.3f}: {_fmt_p(p_eq)}; difference: {_fmt_p(p_diff)}", verdict, why))
     return out

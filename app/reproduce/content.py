@@ -63,8 +63,9 @@ def _conditions(report: Report, run: dict) -> None:
     config, machine, artefacts = run["config"], run["machine"], run["artefacts"]
     stages = [f"{s['name']}: {s['seconds']:.0f} s" + (" (cached from an earlier run)" if s["cached"] else "")
               for s in run["stages"]]
+    computed = sum(s["seconds"] for s in run["stages"])
     items = [f"Duration of this run: {run['seconds'] / 60:.1f} min ({run['seconds']:.0f} s) wall clock; "
-             + "; ".join(stages) + ".",
+             + "; ".join(stages) + f". The stages took {computed / 60:.1f} min in all when they were computed.",
              f"Machine: {machine['cpus']} CPU cores; load average (1 min) {machine['load_start']:.1f} at the start, "
              f"{machine['load_end']:.1f} at the end, {machine['load_max']:.1f} at most between stages"
              + (f"; {machine['note']}" if machine.get("note") else "") + ".",
@@ -102,7 +103,8 @@ def _claims(report: Report, claims: list[dict]) -> None:
 
 def _study(report: Report, study: dict) -> None:
     sim, clips = study["simulation"], study["clips"]
-    report.add(Heading(f"{study['title']} ({study['timing']} timing, {study['study_file']})", 3),
+    report.add(Heading(f"{study['slug']}, {study['timing']} timing ({_shown_path(study['study_file'])}): "
+                       f"{study['title']}", 3),
                Figure(study["figure"], f"Predicted Fig. 7, {study['timing']} timing: mean score per planner and view "
                       f"of {sim['completed']} model participants, 95% CI; the star is the paper's RL-Mix top 0.281"))
     report.add(Table(["planner", "view", "n", "mean", "95% CI", "accuracy"],
@@ -131,6 +133,16 @@ def _study(report: Report, study: dict) -> None:
     items += [f"Failed participant {f['index']}: {f['error']}" for f in sim["failed"]]
     items += [f"Warning: {w}" for w in sim["warnings"]]
     report.add(Bullets(items))
+
+
+def _shown_path(path: str) -> str:
+    """A study file relative to the working directory where it lies below it."""
+    from pathlib import Path
+
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return path
 
 
 def _evaluation(report: Report, evaluation: dict) -> None:

@@ -1,0 +1,97 @@
+"""`legible reproduce` end to end on a tiny configuration: one evaluation episode, two 2-clip
+studies (native and equal timing; the equal one fails a clip check on purpose, so the
+allow-weak path is reported), four model participants through the real server (`legible serve`
+in a child process), the shipped learning curves. The report's files exist and hold the claims
+table and the figures; a rerun into the same folder takes every stage from the cache."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from planners.sac import DATA
+
+TINY_STUDY = """
+[study]
+slug = "{slug}"
+[design]
+planners = ["sac", "rlmix"]
+viewpoints = ["top"]
+timing = "{timing}"
+clip_seconds = 2.0
+arrival_seconds = {arrival}
+[[design.scenarios]]
+name = "near-and-far"
+goal = [0.62, 0.06, 0.01]
+distraction = [0.44, -0.08, 0.01]
+[render]
+width = 160
+height = 128
+fps = 10
+"""
+VERDICTS = ("holds", "partly holds", "does not hold", "not supported", "not measured")
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _reproduce(tmp_path, out):
+    command = [sys.executable, "-m", "app.cli", "reproduce", "--out", str(out), "--episodes", "1",
+               "--planner", "straight", "--planner", "sac", "--participants", "4", "--workers", "1",
+               "--study", str(tmp_path / "native.toml"), "--study", str(tmp_path / "equal.toml"),
+               "--machine-note", "test run"]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=900,
+                          env={**os.environ, "COLUMNS": "200", "MUJOCO_GL": "egl"})
+    assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
+    return done.stdout
+
+
+@pytest.mark.slow
+def test_reproduce_writes_the_report_and_resumes(tmp_path):
+    (tmp_path / "native.toml").write_text(TINY_STUDY.format(slug="tiny-native", timing="native", arrival=1.5))
+    # Arriving in 1 s is faster than the expert's path allows: the scene's legibility gap cannot
+    # be computed, every clip of this study fails that check and is kept through allow-weak.
+    (tmp_path / "equal.toml").write_text(TINY_STUDY.format(slug="tiny-equal", timing="equal", arrival=1.0))
+    out = tmp_path / "report"
+    printed = _reproduce(tmp_path, out)
+    assert "wrote" in printed and "report.html" in printed
+
+    md, page = (out / "report.md").read_text(), (out / "report.html").read_text()
+    summary = json.loads((out / "summary.json").read_text())
+    # The claims table, each claim with a verdict in words, the study claims under both timings.
+    assert "| claim | paper | timing | this run measured | statistics | verdict | in words |" in md
+    claims = summary["claims"]
+    assert {c["id"] for c in claims} >= {"sac-success", "sac-return", "rlmix-top"}
+    assert {c["timing"] for c in claims if c["id"] == "rlmix-top"} == {"native", "equal"}
+    assert all(c["verdict"] in VERDICTS for c in claims)
+    rlmix = next(c for c in claims if c["id"] == "rlmix-top" and c["timing"] == "native")
+    assert "n = 4 participants" in rlmix["measured"] and "Wilcoxon" in md and "p " in rlmix["statistics"]
+    assert "Under native timing" in md and "Under equal timing" in md
+    # The figures: PNG files, referenced by both pages.
+    figures = ["fig5_learning_curves.png", "fig7_predicted_native_tiny-native.png", "fig7_predicted_equal_tiny-equal.png"]
+    for name in figures:
+        assert (out / name).read_bytes()[:8] == PNG and (out / name).stat().st_size > 5000
+        assert f'<img src="{name}"' in page and f"]({name})" in md
+    # The evaluation and speed tables, the reduced episode count said in words.
+    assert "| planner | view | n | success 2 cm |" in md and "| planner | view | time to goal (s) |" in md
+    assert "1 held-out episodes per planner and view" in md and "fewer than EvaluationConfig's default" in md
+    # Both studies were served and taken by the model participants; the weak clips are reported.
+    assert [s["slug"] for s in summary["studies"]] == ["tiny-native", "tiny-equal"]
+    for slug in ("tiny-native", "tiny-equal"):
+        simulation = json.loads((out / "stages" / f"simulation-{slug}.json").read_text())["value"]
+        assert simulation["completed"] == 4 and simulation["failed_count"] == 0
+        assert {(c["planner"], c["viewpoint"]) for c in simulation["results"]["conditions"]} == {
+            ("sac", "top"), ("rlmix", "top")}
+    assert "FAIL a clip check and were kept through the build's allow-weak path" in md
+    assert "cannot compute the scene's legibility gap" in md
+    # Fig. 5 from the shipped runs' curves.
+    curves = json.loads((out / "stages" / "curves.json").read_text())["value"]
+    assert any(f["paper"] and f["root"] == str(DATA / "sac") and len(f["seeds"]) == 3 for f in curves["families"])
+    assert "test run" in md  # the machine note
+
+    # A rerun resumes: every stage from the cache, the same claims.
+    _reproduce(tmp_path, out)
+    again = json.loads((out / "summary.json").read_text())
+    assert again["stages"] and all(stage["cached"] for stage in again["stages"])
+    assert [c["verdict"] for c in again["claims"]] == [c["verdict"] for c in claims]
+    assert "(cached from an earlier run)" in (out / "report.md").read_text()
