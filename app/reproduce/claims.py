@@ -34,6 +34,8 @@ PAPER_RLMIX_TOP = 0.281
 PAPER_FINAL_SUCCESS = 0.95  # "reached almost 100%": at least 95% at the end of the runs
 PAPER_FINAL_RETURN = -50.0  # "converged ... to around -50"
 RETURN_RANGE = (-75.0, -25.0)  # "around -50": within +-50%
+SUCCESS_CLAIM = "SAC's success rate reaches almost 100% after about 200K steps (3 seeds)"
+RETURN_CLAIM = f"SAC's episode return converges to about {PAPER_FINAL_RETURN:g}"
 TEST_NAME = ("Wilcoxon signed-rank test (scipy.stats.wilcoxon), paired across model participants; "
              f"equivalence: two one-sided Wilcoxon tests (TOST) within ±{EQUIVALENCE_MARGIN:.0%} of the reference's "
              f"mean, and the mean difference within that margin; alpha = {ALPHA}, no correction for multiple tests")
@@ -239,9 +241,9 @@ def training_claims(curves: dict, evaluation: dict) -> list[Claim]:
     family = next((f for f in curves["families"] if f["paper"]), None)
     out = []
     if family is None:
-        for claim_id in ("sac-success", "sac-return"):
-            out.append(Claim(claim_id, "SAC's learning curves (Fig. 5)", "Sec. IV-A, Fig. 5", "-", "-", "-",
-                             "not measured", "no learning curves of the sac planner's runs"))
+        for claim_id, claim in (("sac-success", SUCCESS_CLAIM), ("sac-return", RETURN_CLAIM)):
+            out.append(Claim(claim_id, claim, "Sec. IV-A, Fig. 5", "-", "-", "-", "not measured",
+                             "no learning curve of the sac planner's runs has an evaluation yet"))
         return out
     seeds = len(family["seeds"])
     held_out = [s for s in evaluation["summary"] if s["planner"] == "sac"]
@@ -252,15 +254,14 @@ def training_claims(curves: dict, evaluation: dict) -> list[Claim]:
     ok = family["final_success"] >= PAPER_FINAL_SUCCESS and all(s["success_rate"] >= PAPER_FINAL_SUCCESS for s in held_out)
     steps_to_95 = [s["steps_to_95"] for s in family["seeds"]]
     reached = ", ".join("never" if s is None else f"{s // 1000}K" for s in steps_to_95)
-    out.append(Claim("sac-success", "SAC's success rate reaches almost 100% after about 200K steps (3 seeds)",
-                     "Sec. IV-A, Fig. 5", "-", measured,
+    out.append(Claim("sac-success", SUCCESS_CLAIM, "Sec. IV-A, Fig. 5", "-", measured,
                      f"success stays ≥ 95% from: {reached} steps (per seed)",
                      "holds" if ok and seeds >= 3 else "partly holds" if ok else "does not hold",
                      ("every seed ends at or above 95%, and so does the held-out evaluation" if ok else
                       "the success rate ends below 95%") + ("" if seeds >= 3 else f"; only {seeds} seed(s), not 3")))
     ret, sd = family["final_return"], family["final_return_sd"]
     inside = RETURN_RANGE[0] <= ret <= RETURN_RANGE[1]
-    out.append(Claim("sac-return", f"SAC's episode return converges to about {PAPER_FINAL_RETURN:g}", "Fig. 5",
+    out.append(Claim("sac-return", RETURN_CLAIM, "Fig. 5",
                      "-", f"last evaluation return {ret:.1f} ± {sd:.1f} (SD over seeds)",
                      f"'about -50' read as {RETURN_RANGE[0]:g} to {RETURN_RANGE[1]:g}",
                      "holds" if inside else "does not hold",

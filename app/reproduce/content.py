@@ -80,7 +80,8 @@ def _conditions(report: Report, run: dict) -> None:
         items.insert(0, "Planners: BC and SAC RETRAINED by this run (--retrain) into the report folder"
                      + (": REDUCED SETTINGS, not the paper's: " + "; ".join(artefacts["reduced"])
                         if artefacts["reduced"] else " at the paper's settings (Table I, Table II)")
-                     + ". The other planners are the shipped ones.")
+                     + ". SAC trains on train_sac's default env, LegibleReach-v1 (the shipped `sac` policy was "
+                       "trained on v0); BC on the shipped demonstrations. The other planners are the shipped ones.")
     else:
         items.insert(0, "Planners: the shipped artefacts (data/demos, data/bc, data/sac*/seed0).")
     report.add(Heading("This run"), Bullets(items))

@@ -44,8 +44,9 @@ def shipped_artefacts(config: ReproduceConfig) -> Artefacts:
 
 # ---------------------------------------------------------------------- retraining
 def retrain(cache: StageCache, config: ReproduceConfig) -> Artefacts:
-    """BC and SAC (``RetrainConfig.sac_seeds`` seeds, Table I) trained into ``<out>/artefacts``;
-    each model is a stage of its own, and an interrupted SAC run resumes from its checkpoint."""
+    """BC and SAC (``RetrainConfig.sac_seeds`` seeds, Table I, on ``train_sac``'s default env,
+    LegibleReach-v1) trained into ``<out>/artefacts``; each model is a stage of its own, and an
+    interrupted SAC run resumes from its checkpoint (and replay buffer, deleted once it is done)."""
     from planners.base import make_planner
     from planners.bc import BCConfig, train_bc
     from planners.demos import DEFAULT_DEMOS_DIR
@@ -68,7 +69,10 @@ def retrain(cache: StageCache, config: ReproduceConfig) -> Artefacts:
 
         def train_sac_stage(seed: int = seed, out: Path = out) -> dict:
             resume = (out / "checkpoint.zip").exists()
-            return {"policy": str(train_sac(seed=seed, steps=settings.sac_steps, out_dir=out, resume=resume))}
+            policy = train_sac(seed=seed, steps=settings.sac_steps, out_dir=out, resume=resume)
+            # The replay buffer (about 320 MB a seed) only serves a resume; the finished stage needs none.
+            (out / "replay_buffer.pkl").unlink(missing_ok=True)
+            return {"policy": str(policy)}
 
         cache.run(f"retrain-sac-seed{seed}", {"steps": settings.sac_steps, "seed": seed}, train_sac_stage)
     policy = root / "sac" / "seed0" / "policy.zip"
