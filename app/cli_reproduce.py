@@ -46,23 +46,19 @@ def reproduce_command(
     if unknown:
         raise typer.BadParameter(f"unknown planner(s) {', '.join(unknown)}; choose from {', '.join(PLANNER_NAMES)}",
                                  param_hint="--planner")
-    options = {}
-    if study:
-        slugs = []
-        for path in study:
-            try:
-                slugs.append(load_study(path).slug)
-            except StudyDefinitionError as err:
-                raise typer.BadParameter(str(err), param_hint="--study") from None
-        if len(set(slugs)) != len(slugs):
-            raise typer.BadParameter(f"the study files must have different slugs, got {slugs}", param_hint="--study")
-        options["studies"] = tuple(study)
-    if planner:
-        options["planners"] = tuple(planner)
+    studies = tuple(study) if study else ReproduceConfig.studies
+    slugs = []
+    for path in studies:
+        try:
+            slugs.append(load_study(path).slug)
+        except StudyDefinitionError as err:
+            raise typer.BadParameter(str(err), param_hint="--study") from None
+    if len(set(slugs)) != len(slugs):
+        raise typer.BadParameter(f"the study files must have different slugs, got {slugs}", param_hint="--study")
     config = ReproduceConfig(out_dir=out or default_out_dir(), episodes=episodes or DEFAULT_EPISODES,
-                             participants=participants, seed=seed, workers=workers,
-                             retrain=RetrainConfig(retrain_steps, retrain_seeds, bc_epochs) if retrain else None,
-                             **options)
+                             planners=tuple(planner) if planner else ReproduceConfig.planners,
+                             participants=participants, seed=seed, studies=studies, workers=workers,
+                             retrain=RetrainConfig(retrain_steps, retrain_seeds, bc_epochs) if retrain else None)
     result = reproduce(config, console, machine_note)
     table = Table(title="The paper's claims (see the report for the measurements and statistics)")
     for column in ("claim", "timing", "verdict"):

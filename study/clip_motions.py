@@ -30,7 +30,7 @@ import shutil
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 from robot.trajectory import Trajectory
 from study.definition import StudyDefinition
@@ -170,7 +170,9 @@ def build_catalogue_with_motions(engine: Engine, definition: StudyDefinition, cl
 
     names = [spec.planner for spec in clip_specs(definition)]
     recorder = RecordingPlanners(names, planners)
-    report = build_catalogue(engine, definition, clips_dir, planners=recorder, shipped_dir=shipped_dir, **options)
+    # build_catalogue reads its overrides with `in`, `[]` and truthiness only: a Mapping serves.
+    report = build_catalogue(engine, definition, clips_dir, planners=cast(dict, recorder), shipped_dir=shipped_dir,
+                             **options)
     motions = store_motions(engine, definition, clips_dir, recorder, report, shipped_dir)
     return report, motions
 
@@ -215,8 +217,8 @@ def store_motions(engine: Engine, definition: StudyDefinition, clips_dir: str | 
             continue
         entry = manifest.get(fingerprints(spec)) if fingerprints else None
         name = (entry or {}).get("trajectory")
-        if name and (Path(shipped_dir) / definition.slug / name).exists():
-            source = Path(shipped_dir) / definition.slug / name
+        source = Path(shipped_dir) / definition.slug / name if name and shipped_dir is not None else None
+        if source is not None and source.exists():
             store_motion(clips_dir, clip, Trajectory.load(source))
             out.shipped += 1
             continue

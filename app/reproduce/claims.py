@@ -81,7 +81,8 @@ def pooled(planner: str, viewpoints: list[str]) -> Measure:
     """A participant's mean over the views (None unless it has every view)."""
     def measure(cells: dict[tuple[str, str], float]) -> float | None:
         values = [cells.get((planner, v)) for v in viewpoints]
-        return None if any(v is None for v in values) else float(np.mean(values))
+        present = [v for v in values if v is not None]
+        return None if len(present) < len(values) else float(np.mean(present))
 
     return measure
 

@@ -87,6 +87,7 @@ def reproduce(config: ReproduceConfig, console: Console | None = None, machine_n
         study["figure"] = figure.name
     loads.append(os.getloadavg()[0])
     seconds = time.monotonic() - started
+    claims = [c.to_dict() for c in found]
     run = {
         "date": datetime.date.today().isoformat(), "seconds": seconds, "commit": _commit(),
         "command": " ".join(["legible", *sys.argv[1:]]) if sys.argv[1:2] == ["reproduce"] else "legible reproduce",
@@ -98,7 +99,7 @@ def reproduce(config: ReproduceConfig, console: Console | None = None, machine_n
         "artefacts": {"retrained": artefacts.retrained, "reduced": list(artefacts.reduced)},
         "stages": [{"name": r.name, "seconds": r.seconds, "cached": r.cached} for r in cache.runs],
         "evaluation": evaluation, "curves": curves, "studies": studies,
-        "claims": [c.to_dict() for c in found],
+        "claims": claims,
     }
     html, markdown = write(compose(run), out)
     summary = out / "summary.json"
@@ -106,4 +107,4 @@ def reproduce(config: ReproduceConfig, console: Console | None = None, machine_n
                                   | {"studies": [{k: v for k, v in s.items() if k != "simulation"}
                                                  | {"results": s["simulation"]["results"]["conditions"]}
                                                  for s in studies]}, indent=1, default=str))
-    return ReproduceResult(html, markdown, summary, seconds, run["claims"])
+    return ReproduceResult(html, markdown, summary, seconds, claims)
