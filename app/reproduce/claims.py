@@ -112,6 +112,29 @@ def equivalence_p(differences: np.ndarray, margin: float) -> float:
     return max(wilcoxon_p(d + margin, "greater"), wilcoxon_p(d - margin, "less"))
 
 
+def directional(p_claimed: float, p_two_sided: float, opposite: bool, says: tuple[str, str, str]) -> tuple[str, str]:
+    """The verdict on a claimed direction: *holds* when it is significant (one-sided), *does not
+    hold* when the opposite one is (two-sided, ``opposite``: the mean lies the other way), else
+    *not supported*; ``says`` is the explanation for each, in that order."""
+    if p_claimed < ALPHA:
+        return "holds", says[0]
+    if p_two_sided < ALPHA and opposite:
+        return "does not hold", says[1]
+    return "not supported", says[2]
+
+
+def equivalent(p_equivalence: float, p_two_sided: float, mean_difference: float, margin: float,
+               says: tuple[str, str, str]) -> tuple[str, str]:
+    """The verdict on "about the same": *holds* when the TOST is significant and the mean
+    difference lies within the margin, *does not hold* when a difference is significant, else
+    *not supported*."""
+    if p_equivalence < ALPHA and abs(mean_difference) < margin:
+        return "holds", says[0]
+    if p_two_sided < ALPHA:
+        return "does not hold", says[1]
+    return "not supported", says[2]
+
+
 def _fmt_p(p: float) -> str:
     return "p < 0.001" if p < 0.001 else f"p = {p:.3f}"
 
@@ -143,13 +166,10 @@ def study_claims(study: dict) -> list[Claim]:
         margin = EQUIVALENCE_MARGIN * expert.mean()
         p_eq, p_diff = equivalence_p(bc - expert, margin), wilcoxon_p(bc - expert)
         lift = bc.mean() / expert.mean() - 1 if expert.mean() else math.nan
-        if p_eq < ALPHA and abs(bc.mean() - expert.mean()) < margin:
-            verdict, why = "holds", f"BC's mean is within ±{EQUIVALENCE_MARGIN:.0%} of the expert's ({lift:+.0%})"
-        elif p_diff < ALPHA:
-            verdict, why = "does not hold", f"BC scores {'below' if lift < 0 else 'above'} the expert ({lift:+.0%})"
-        else:
-            verdict, why = "not supported", (f"neither a difference nor equivalence within ±{margin:.3f} is shown "
-                                             f"({lift:+.0%})")
+        verdict, why = equivalent(p_eq, p_diff, bc.mean() - expert.mean(), margin, (
+            f"BC's mean is within ±{EQUIVALENCE_MARGIN:.0%} of the expert's ({lift:+.0%})",
+            f"BC scores {'below' if lift < 0 else 'above'} the expert ({lift:+.0%})",
+            f"neither a difference nor equivalence within ±{margin:.3f} is shown ({lift:+.0%})"))
         out.append(Claim("bc-equals-expert", claim, "Sec. IV-B, Fig. 7", timing,
                          _pair_text(bc, expert, ("BC", "expert")),
                          f"equivalence within ±{margin:.3f}: {_fmt_p(p_eq)}; difference (two-sided): {_fmt_p(p_diff)}",
@@ -160,12 +180,9 @@ def study_claims(study: dict) -> list[Claim]:
         bc, expert = paired(cells, condition("bc", "top"), condition("expert", "top"))
         p_up, p_diff = wilcoxon_p(bc - expert, "greater"), wilcoxon_p(bc - expert)
         d = float((bc - expert).mean())
-        if p_up < ALPHA:
-            verdict, why = "holds", f"BC is {d:.3f} above the expert from the top"
-        elif p_diff < ALPHA:
-            verdict, why = "does not hold", f"BC is {abs(d):.3f} below the expert from the top"
-        else:
-            verdict, why = "not supported", f"no significant difference from the top ({d:+.3f})"
+        verdict, why = directional(p_up, p_diff, d < 0, (f"BC is {d:.3f} above the expert from the top",
+                                                         f"BC is {abs(d):.3f} below the expert from the top",
+                                                         f"no significant difference from the top ({d:+.3f})"))
         out.append(Claim("bc-top", claim, "Sec. IV-B", timing, _pair_text(bc, expert, ("BC top", "expert top")),
                          f"BC > expert (one-sided): {_fmt_p(p_up)}; two-sided: {_fmt_p(p_diff)}", verdict, why))
 
@@ -208,12 +225,10 @@ def study_claims(study: dict) -> list[Claim]:
                     f"({'includes' if inside else 'excludes'} the paper's {PAPER_RLMIX_TOP})"
                     if cell["ci_low"] is not None else f"RL-Mix top {cell['mean']}")
         d = float((sac - mix).mean())
-        if p_down < ALPHA:
-            verdict, why = "holds", f"told the wrong view, SAC loses {d:.3f} from the top; {absolute}"
-        elif p_diff < ALPHA:
-            verdict, why = "does not hold", f"RL-Mix scores above SAC from the top ({-d:+.3f}); {absolute}"
-        else:
-            verdict, why = "not supported", f"no significant loss from the top ({-d:+.3f}); {absolute}"
+        verdict, why = directional(p_down, p_diff, d < 0, (
+            f"told the wrong view, SAC loses {d:.3f} from the top; {absolute}",
+            f"RL-Mix scores above SAC from the top ({-d:+.3f}); {absolute}",
+            f"no significant loss from the top ({-d:+.3f}); {absolute}"))
         out.append(Claim("rlmix-top", claim, "Sec. IV-B, Fig. 7, Sec. V", timing,
                          _pair_text(sac, mix, ("SAC top", "RL-Mix top")),
                          f"SAC > RL-Mix from the top (one-sided): {_fmt_p(p_down)}", verdict, why))
@@ -224,13 +239,10 @@ def study_claims(study: dict) -> list[Claim]:
         margin = EQUIVALENCE_MARGIN * sac.mean()
         p_eq, p_diff = equivalence_p(mix - sac, margin), wilcoxon_p(mix - sac)
         d = float((mix - sac).mean())
-        if p_eq < ALPHA and abs(d) < margin:
-            verdict, why = "holds", f"within ±{EQUIVALENCE_MARGIN:.0%} of SAC from the side ({d:+.3f})"
-        elif p_diff < ALPHA:
-            verdict, why = "does not hold", f"RL-Mix differs from SAC from the side ({d:+.3f})"
-        else:
-            verdict, why = "not supported", (f"neither a difference nor equivalence within ±{margin:.3f} is shown "
-                                             f"(mean difference {d:+.3f})")
+        verdict, why = equivalent(p_eq, p_diff, d, margin, (
+            f"within ±{EQUIVALENCE_MARGIN:.0%} of SAC from the side ({d:+.3f})",
+            f"RL-Mix differs from SAC from the side ({d:+.3f})",
+            f"neither a difference nor equivalence within ±{margin:.3f} is shown (mean difference {d:+.3f})"))
         out.append(Claim("rlmix-side", claim, "Sec. IV-B", timing, _pair_text(mix, sac, ("RL-Mix side", "SAC side")),
                          f"equivalence within ±{margin:.3f}: {_fmt_p(p_eq)}; difference: {_fmt_p(p_diff)}", verdict, why))
     return out
