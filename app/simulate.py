@@ -112,8 +112,20 @@ class _Api:
         return response.content if raw else response.json()
 
 
+@dataclass
+class ConsentTurn:
+    """Consent in participant order: participant k consents once k - 1 has (or has failed), so
+    participant k of a fresh study always takes the k-th sequence number (its Latin-square row,
+    scenario rotation and colour version) and a simulated study's predictions are reproducible
+    from its seed. Only the consents wait on each other; the trials run concurrently."""
+
+    previous: asyncio.Event | None
+    done: asyncio.Event
+
+
 async def run_participant(api: _Api, slug: str, index: int, model: ModelParticipant, motions: dict[str, tuple],
-                          questionnaire: list[dict], on_trial: Callable[[], None] | None = None) -> ParticipantResult:
+                          questionnaire: list[dict], on_trial: Callable[[], None] | None = None,
+                          turn: ConsentTurn | None = None) -> ParticipantResult:
     """One model participant's whole session, request by request as the participant page."""
     result = ParticipantResult(index)
     started = time.monotonic()
@@ -123,7 +135,13 @@ async def run_participant(api: _Api, slug: str, index: int, model: ModelParticip
                                headers={SIMULATED_HEADER: "1"})
         pid = result.participant_id = state["participant_id"]
         base = f"/api/sessions/{pid}"
-        state = await api.call("POST", f"{base}/consent")
+        if turn is not None and turn.previous is not None:
+            await turn.previous.wait()
+        try:
+            state = await api.call("POST", f"{base}/consent")
+        finally:
+            if turn is not None:
+                turn.done.set()
         while state["stage"] == "trials":
             trial = await api.call("GET", f"{base}/trial")
             await api.call("GET", trial["video_url"], raw=True)  # the page loads the clip before playing it
@@ -150,6 +168,9 @@ async def run_participant(api: _Api, slug: str, index: int, model: ModelParticip
             result.error = f"ended at stage {state['stage']!r}"
     except Exception as err:  # noqa: BLE001  (reported per participant; the others go on)
         result.error = f"{type(err).__name__}: {err}"
+    finally:
+        if turn is not None:  # a participant that failed before its consent must not hold up the next
+            turn.done.set()
     result.seconds = time.monotonic() - started
     return result
 
@@ -176,7 +197,8 @@ async def simulate(url: str, token: str, definition, participants: int, seed: in
                    on_progress: Callable[[str, int, int], None] | None = None,
                    request_timeout_s: float = 60.0) -> SimulationReport:
     """Run ``participants`` model participants concurrently against the study at ``url``.
-    Participant k draws everything from ``numpy.random.default_rng((seed, k))``."""
+    Participant k draws everything from ``numpy.random.default_rng((seed, k))`` and consents k-th
+    (``ConsentTurn``), so on a study nobody else is taking, its result depends on the seed alone."""
     import httpx
 
     if participants < 1:
@@ -208,6 +230,8 @@ async def simulate(url: str, token: str, definition, participants: int, seed: in
                 on_progress("trials", trials_done, expected)
 
         models = [ModelParticipant.draw(np.random.default_rng((seed, k)), config) for k in range(participants)]
-        results = await asyncio.gather(*(run_participant(api, slug, k, m, motions, info["questionnaire"], on_trial)
-                                         for k, m in enumerate(models)))
+        consented = [asyncio.Event() for _ in models]
+        turns = [ConsentTurn(consented[k - 1] if k else None, consented[k]) for k in range(participants)]
+        results = await asyncio.gather(*(run_participant(api, slug, k, m, motions, info["questionnaire"], on_trial,
+                                                         turns[k]) for k, m in enumerate(models)))
     return SimulationReport(list(results), time.monotonic() - started, warnings)

@@ -128,6 +128,9 @@ def test_model_participants_take_the_study(tmp_path, database):
             assert all(p.completed_at is not None for p in simulated.values())
             # Counterbalanced like people: distinct numbers after the human's, each on its Latin-square row.
             assert sorted(p.sequence for p in simulated.values()) == list(range(1, PARTICIPANTS + 1))
+            # ... in participant order (consents take turns), so a seed gives the same study every time.
+            assert {p.participant_id: p.index + 1 for p in report.participants} == {
+                pid: person.sequence for pid, person in simulated.items()}
             slots = definition.slots()
             rows = williams_rows(len(slots))
             used = []

@@ -40,11 +40,12 @@ def run_study(cache: StageCache, config: ReproduceConfig, study_file: Path, arte
     work = Path(config.out_dir) / "studies" / definition.slug
     database = work / "data" / "catalogue.db"
     clip_parts = {"study": definition.to_dict(), "code": code_fingerprint(), "artefacts": artefacts.fingerprint,
+                  "color_secret": color_secret(config),
                   "motions": files_fingerprint((Path(__file__).resolve().parents[2] / "study" / "clip_motions.py",))}
     if not database.exists():  # the built study was deleted: build and simulate again
         cache.forget(f"clips-{definition.slug}", f"simulation-{definition.slug}")
     clips = cache.run(f"clips-{definition.slug}", clip_parts,
-                      lambda: build_clips(definition, work, artefacts, config.workers)).value
+                      lambda: build_clips(definition, work, artefacts, config.workers, color_secret(config))).value
     sim_parts = {"clips": clip_parts, "participants": config.participants, "seed": config.seed,
                  "observer": asdict(config.observer), "code": files_fingerprint(SIMULATION_SOURCES)}
     simulation = cache.run(f"simulation-{definition.slug}", sim_parts,
@@ -55,7 +56,15 @@ def run_study(cache: StageCache, config: ReproduceConfig, study_file: Path, arte
 
 
 # ---------------------------------------------------------------------- clips
-def build_clips(definition: StudyDefinition, work: Path, artefacts: Artefacts, workers: int | None) -> dict:
+def color_secret(config: ReproduceConfig) -> str:
+    """The colour secret of the run's studies, from its seed: which colour each clip's goal wears
+    and which colour version each model participant sees are then the same in every run with
+    that seed (a deployment keeps its secret private; a reproduction has nothing to hide)."""
+    return f"legible-reproduce-seed-{config.seed}"
+
+
+def build_clips(definition: StudyDefinition, work: Path, artefacts: Artefacts, workers: int | None,
+                secret: str) -> dict:
     from app.api.settings import Settings
     from app.cli_study import build_with_progress
     from study.db import make_engine
@@ -63,7 +72,7 @@ def build_clips(definition: StudyDefinition, work: Path, artefacts: Artefacts, w
     data_dir = work / "data"
     data_dir.mkdir(parents=True, exist_ok=True)
     os.chmod(data_dir, 0o700)
-    settings = Settings(data_dir=data_dir, database_url=f"sqlite:///{data_dir / 'catalogue.db'}")
+    settings = Settings(data_dir=data_dir, database_url=f"sqlite:///{data_dir / 'catalogue.db'}", color_secret=secret)
     engine = make_engine(settings.resolved_database_url(), data_dir=data_dir)
     try:
         report, motions = build_with_progress(engine, definition, settings.clips_dir,
@@ -104,12 +113,12 @@ def fresh_database(source: Path, target: Path) -> None:
 
 
 def start_server(study_file: Path, data_dir: Path, database: Path, port: int, token: str, log_path: Path,
-                 slug: str) -> subprocess.Popen:
+                 slug: str, secret: str) -> subprocess.Popen:
     """``legible serve --no-build`` on 127.0.0.1:port in a child process; returns once it answers."""
     import httpx
 
     env = {k: v for k, v in os.environ.items() if k not in ("LEGIBLE_DATABASE_SCHEMA", "LEGIBLE_DATABASE_URL")}
-    env.update({"LEGIBLE_STUDY_TOKEN": token, "DATABASE_URL": f"sqlite:///{database}",
+    env.update({"LEGIBLE_STUDY_TOKEN": token, "DATABASE_URL": f"sqlite:///{database}", "LEGIBLE_COLOR_SECRET": secret,
                 "LEGIBLE_SQLITE_SYNCHRONOUS": "NORMAL", "MUJOCO_GL": env.get("MUJOCO_GL", "egl")})
     command = [sys.executable, "-m", "app.cli", "serve", "--no-build", "--host", "127.0.0.1", "--port", str(port),
                "--study", str(study_file), "--data-dir", str(data_dir)]
@@ -148,7 +157,8 @@ def simulate_study(definition: StudyDefinition, study_file: Path, work: Path, co
     fresh_database(data_dir / "catalogue.db", database)
     port, token = free_port(), secrets.token_urlsafe(24)
     url = f"http://127.0.0.1:{port}"
-    server = start_server(study_file, data_dir, database, port, token, work / "server.log", definition.slug)
+    server = start_server(study_file, data_dir, database, port, token, work / "server.log", definition.slug,
+                          color_secret(config))
     try:
         report = simulate_with_progress(url, token, definition, config.participants, config.seed, config.observer)
         auth = {"Authorization": f"Bearer {token}"}
