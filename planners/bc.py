@@ -44,8 +44,12 @@ DEFAULT_BC_DIR = shipped("data", "bc")
 POLICY_FILE = "policy.pt"
 CONFIG_FILE = "config.json"
 FORMAT = "legible-bc/1"
+# Table II's inputs; the joint angles must stay columns 6-11 (the residual step is taken from them).
 FEATURES = ("goal_x", "goal_y", "goal_z", "distraction_x", "distraction_y", "distraction_z",
             *(f"joint{i}" for i in range(1, 7)), "view_x", "view_y", "view_z")
+# Beyond the paper (``BCConfig.goal_relative``): where the objects are seen from the tool tip.
+GOAL_RELATIVE_FEATURES = (*(f"tip_to_goal_{a}" for a in "xyz"), *(f"tip_to_distraction_{a}" for a in "xyz"))
+JOINT_COLUMNS = slice(6, 12)
 REGENERATE_HINT = "regenerate it with `legible train bc` (needs the demonstrations in data/demos/, `legible demos`)"
 
 
@@ -62,13 +66,22 @@ class BCConfig:
     epochs: int = 1000
     batch_size: int = 1708  # the whole set when it is smaller
     learning_rate: float = 1e-3
-    downsample: int = 20  # 250 Hz recordings -> 12.5 Hz
+    downsample: int = 20  # samples of a 250 Hz recording: 12.5 Hz (a demo at another rate keeps the 80 ms)
     use_all_offsets: bool = False  # also the 19 other phases of the downsampling (augmentation; off = paper)
     # Data augmentation beyond the paper (0 = the paper's pipeline, which gave 0% closed-loop success
     # here: the policy drifts off the 60 demonstrations and never recovers; see docs/planners.md).
     state_noise: float = 0.02  # rad, Gaussian noise on the input joint angles
     noise_copies: int = 4  # noisy copies of every pair when state_noise > 0 (the clean pairs stay too)
     residual: bool = True  # the net predicts the step to the next state
+    # Beyond the paper: also input goal - tool tip and distraction - tool tip (forward kinematics of
+    # the joint angles). Without them the policy's resting point is wherever the network's
+    # joint-space map puts the goal, 1-6 cm off on held-out scenes (docs/planners.md); with them
+    # "at the goal, stay" is one input the same for every scene. False = Table II's 15 inputs.
+    goal_relative: bool = True
+    # Beyond the paper: DAgger (planners.bc_dagger). After the first fit, each round rolls the
+    # policy out on the training scenes, has the expert label the states it visited, adds them
+    # and fits again. 0 = plain behaviour cloning (the paper).
+    dagger_rounds: int = 0
     seed: int = 0
     threads: int = 1
     # rollout
@@ -78,6 +91,8 @@ class BCConfig:
     def __post_init__(self) -> None:
         if self.activation not in ACTIVATIONS:
             raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
+        if self.dagger_rounds < 0:
+            raise ValueError(f"dagger_rounds must not be negative, got {self.dagger_rounds}")
         if self.epochs < 1 or self.batch_size < 1 or self.downsample < 1 or not self.hidden:
             raise ValueError("epochs, batch_size and downsample must be positive and hidden non-empty")
         if self.learning_rate <= 0:
@@ -100,9 +115,13 @@ class BCConfig:
 ACTIVATIONS: dict[str, Callable[[], nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU}
 
 
-def build_mlp(config: BCConfig, n_in: int = len(FEATURES), n_out: int = 6) -> nn.Sequential:
+def feature_names(config: BCConfig) -> tuple[str, ...]:
+    return (*FEATURES, *GOAL_RELATIVE_FEATURES) if config.goal_relative else FEATURES
+
+
+def build_mlp(config: BCConfig, n_out: int = 6) -> nn.Sequential:
     layers: list[nn.Module] = []
-    width = n_in
+    width = len(feature_names(config))
     for hidden in config.hidden:
         layers += [nn.Linear(width, hidden), ACTIVATIONS[config.activation]()]
         width = hidden
@@ -110,13 +129,58 @@ def build_mlp(config: BCConfig, n_in: int = len(FEATURES), n_out: int = 6) -> nn
     return nn.Sequential(*layers)
 
 
-def features(scenario: Scenario, joints: np.ndarray) -> np.ndarray:
-    """Policy input rows for joint states (T, 6) in ``scenario``."""
-    joints = np.atleast_2d(joints)
+class _TipKinematics:
+    """Tool-tip positions of joint states (forward kinematics on the arm's own model)."""
+
+    def __init__(self) -> None:
+        import mujoco
+
+        from robot.model import load_model
+
+        self.model = load_model()
+        self.data = mujoco.MjData(self.model)
+
+    def tips(self, joints: np.ndarray) -> np.ndarray:
+        from robot.model import forward_kinematics
+
+        return np.array([forward_kinematics(self.model, self.data, q)[0] for q in joints])
+
+
+_KINEMATICS: _TipKinematics | None = None
+
+
+def tool_tips(joints: np.ndarray) -> np.ndarray:
+    global _KINEMATICS
+    if _KINEMATICS is None:
+        _KINEMATICS = _TipKinematics()
+    return _KINEMATICS.tips(np.atleast_2d(joints))
+
+
+def features(scenario: Scenario, joints: np.ndarray, config: BCConfig | None = None) -> np.ndarray:
+    """Policy input rows for joint states (T, 6) in ``scenario`` (``feature_names(config)``)."""
+    config = config or BCConfig()
+    joints = np.atleast_2d(np.asarray(joints, float))
     context = np.concatenate([scenario.goal, scenario.distraction]).astype(float)
     view = scenario.viewpoint.encoding().astype(float)
     n = len(joints)
-    return np.hstack([np.tile(context, (n, 1)), joints, np.tile(view, (n, 1))])
+    columns = [np.tile(context, (n, 1)), joints, np.tile(view, (n, 1))]
+    if config.goal_relative:
+        tips = tool_tips(joints)
+        columns += [np.asarray(scenario.goal) - tips, np.asarray(scenario.distraction) - tips]
+    return np.hstack(columns)
+
+
+# ``BCConfig.downsample`` counts samples at the paper's recording rate.
+RECORD_RATE = 250.0
+
+
+def demo_stride(demo: Demonstration, config: BCConfig) -> int:
+    """Samples of ``demo`` per prediction period (``downsample`` at 250 Hz, 4 at 50 Hz)."""
+    stride = config.downsample * demo.rate / RECORD_RATE
+    if abs(stride - round(stride)) > 1e-6 or round(stride) < 1:
+        raise ValueError(f"demonstration {demo.name or demo.scenario} at {demo.rate:g} Hz has no whole number of "
+                         f"samples per {config.downsample / RECORD_RATE * 1000:g} ms prediction period")
+    return int(round(stride))
 
 
 def build_dataset(demos: Sequence[Demonstration], config: BCConfig,
@@ -125,17 +189,18 @@ def build_dataset(demos: Sequence[Demonstration], config: BCConfig,
     rng = rng or np.random.default_rng(config.seed)
     xs, ys = [], []
     for demo in demos:
-        offsets = range(config.downsample) if config.use_all_offsets else (0,)
-        for offset in offsets:
-            q = demo.joints[offset::config.downsample]
+        stride = demo_stride(demo, config)
+        for offset in range(stride) if config.use_all_offsets else (0,):
+            q = demo.joints[offset::stride]
             if len(q) < 2:
                 continue
-            xs.append(features(demo.scenario, q[:-1]))
+            xs.append(features(demo.scenario, q[:-1], config))
             ys.append(q[1:])
             # DART-style: a perturbed state is labelled with the demo's next state, so the
             # policy learns to steer back onto the demonstration after its own errors.
             for _ in range(config.noise_copies if config.state_noise > 0 else 0):
-                xs.append(features(demo.scenario, q[:-1] + rng.normal(0.0, config.state_noise, q[:-1].shape)))
+                noisy = q[:-1] + rng.normal(0.0, config.state_noise, q[:-1].shape)
+                xs.append(features(demo.scenario, noisy, config))
                 ys.append(q[1:])
     if not xs:
         raise ValueError("no training pairs: the demonstrations are shorter than the downsampling factor")
@@ -155,7 +220,7 @@ class BCModel:
     summary: dict[str, Any] = field(default_factory=dict)
 
     def _target(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        raw = y - x[:, 6:12] if self.config.residual else y
+        raw = y - x[:, JOINT_COLUMNS] if self.config.residual else y
         return (raw - self.y_mean) / self.y_std
 
     @torch.no_grad()
@@ -163,10 +228,10 @@ class BCModel:
         x = np.atleast_2d(np.asarray(x, float))
         inp = torch.as_tensor((x - self.x_mean) / self.x_std, dtype=torch.float32)
         out = self.net(inp).numpy().astype(float) * self.y_std + self.y_mean
-        return out + x[:, 6:12] if self.config.residual else out
+        return out + x[:, JOINT_COLUMNS] if self.config.residual else out
 
     def next_joints(self, scenario: Scenario, joints: np.ndarray) -> np.ndarray:
-        return self.predict(features(scenario, joints))[0]
+        return self.predict(features(scenario, joints, self.config))[0]
 
     # ------------------------------------------------------------------ files
     def save(self, directory: str | Path = DEFAULT_BC_DIR) -> Path:
@@ -174,8 +239,8 @@ class BCModel:
         directory.mkdir(parents=True, exist_ok=True)
         payload = {"format": FORMAT, "state_dict": self.net.state_dict(),
                    **{k: torch.as_tensor(getattr(self, k)) for k in ("x_mean", "x_std", "y_mean", "y_std")}}
-        meta = {"format": FORMAT, "features": list(FEATURES), "outputs": [f"next_joint{i}" for i in range(1, 7)],
-                "config": self.config.to_dict(), "summary": self.summary}
+        meta = {"format": FORMAT, "features": list(feature_names(self.config)),
+                "outputs": [f"next_joint{i}" for i in range(1, 7)], "config": self.config.to_dict(), "summary": self.summary}
         atomic_write(directory / POLICY_FILE, lambda f: torch.save(payload, f))
         atomic_write(directory / CONFIG_FILE, lambda f: f.write(json.dumps(meta, indent=2).encode()))
         return directory
@@ -190,9 +255,10 @@ class BCModel:
             meta = json.loads((directory / CONFIG_FILE).read_text())
             if meta.get("format") != FORMAT:
                 raise ValueError(f"format {meta.get('format')!r}, expected {FORMAT!r}")
-            if meta.get("features") != list(FEATURES):
-                raise ValueError(f"it was trained on features {meta.get('features')}, this code uses {list(FEATURES)}")
             config = BCConfig.from_dict(meta["config"])
+            if meta.get("features") != list(feature_names(config)):
+                raise ValueError(f"it was trained on features {meta.get('features')}, this code uses "
+                                 f"{list(feature_names(config))} for its configuration")
         except (ValueError, KeyError, TypeError) as err:
             raise BCArtefactError(f"{directory / CONFIG_FILE} is corrupt or incompatible ({err}); {REGENERATE_HINT}") from err
         try:
@@ -223,18 +289,35 @@ def standardisation(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def train_bc(demos: Sequence[Demonstration] | None = None, config: BCConfig = BCConfig(),
-             out_dir: str | Path | None = DEFAULT_BC_DIR, demos_dir: str | Path = DEFAULT_DEMOS_DIR,
+             out_dir: str | Path | None = DEFAULT_BC_DIR, demos_dir: str | Path | Sequence[str | Path] = DEFAULT_DEMOS_DIR,
              progress: bool = True) -> BCModel:
-    """Fit the BC policy (seeded) and save it to ``out_dir`` (``None``: do not save)."""
+    """Fit the BC policy (seeded) on the demonstrations (``demos``, or every one in ``demos_dir``,
+    one folder or several), with ``config.dagger_rounds`` rounds of DAgger after it, and save it
+    to ``out_dir`` (``None``: do not save)."""
     torch.set_num_threads(config.threads)
-    torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     if demos is None:
-        demos = DemoLibrary.load(demos_dir).all()
+        folders = [demos_dir] if isinstance(demos_dir, (str, Path)) else list(demos_dir)
+        demos = [demo for folder in folders for demo in DemoLibrary.load(folder).all()]
     x, y = build_dataset(demos, config, rng)
+    model = fit_bc(x, y, config, progress, "BC epochs")
+    model.summary["demos"] = len(demos)
+    if config.dagger_rounds:
+        from planners.bc_dagger import dagger
+
+        model = dagger(model, demos, x, y, rng, progress)
+    if out_dir is not None:
+        model.save(out_dir)
+    return model
+
+
+def fit_bc(x: np.ndarray, y: np.ndarray, config: BCConfig, progress: bool = True,
+           label: str = "BC epochs") -> BCModel:
+    """A fresh network fitted (seeded) to the pairs (inputs x, next joint states y)."""
+    torch.manual_seed(config.seed)
     x_mean, x_std = standardisation(x)
     model = BCModel(config, build_mlp(config), x_mean, x_std, np.zeros(6), np.ones(6))
-    raw = y - x[:, 6:12] if config.residual else y
+    raw = y - x[:, JOINT_COLUMNS] if config.residual else y
     model.y_mean, model.y_std = standardisation(raw)
     inputs = torch.as_tensor((x - x_mean) / x_std, dtype=torch.float32)
     targets = torch.as_tensor(model._target(x, y), dtype=torch.float32)
@@ -249,7 +332,7 @@ def train_bc(demos: Sequence[Demonstration] | None = None, config: BCConfig = BC
     if progress:
         from robot.progress import track
 
-        bar = track(epochs, "BC epochs", unit="epoch")
+        bar = track(epochs, label, unit="epoch")
         epochs = bar
     model.net.train()
     for epoch in epochs:
@@ -269,13 +352,11 @@ def train_bc(demos: Sequence[Demonstration] | None = None, config: BCConfig = BC
     with torch.no_grad():
         final = float(loss_fn(model.net(inputs), targets))
         pred = model.predict(x)
-    model.summary = {"samples": int(len(x)), "demos": len(demos), "epochs": config.epochs, "batch_size": batch,
+    model.summary = {"samples": int(len(x)), "epochs": config.epochs, "batch_size": batch,
                      "final_loss": final, "final_rmse_rad": float(np.sqrt(np.mean((pred - y) ** 2))),
                      "loss_curve_every_10": [round(v, 6) for v in losses[::10]],
                      "train_seconds": round(time.perf_counter() - started, 2),
                      "torch": torch.__version__}
-    if out_dir is not None:
-        model.save(out_dir)
     return model
 
 
@@ -285,11 +366,11 @@ class BCPlanner:
     name = "bc"
 
     def __init__(self, model_dir: str | Path | None = None, model: BCModel | None = None,
-                 env_config: EnvConfig | None = None, record_rate: float = 250.0, **overrides: Any):
+                 env_config: EnvConfig | None = None, record_rate: float = RECORD_RATE, **overrides: Any):
         torch.set_num_threads(1)
-        self.model = model or BCModel.load(model_dir or DEFAULT_BC_DIR)
-        if overrides:
-            self.model.config = replace(self.model.config, **overrides)
+        model = model or BCModel.load(model_dir or DEFAULT_BC_DIR)
+        # a copy with the overrides: the model passed in (and what it saves) keeps its own config
+        self.model = replace(model, config=replace(model.config, **overrides)) if overrides else model
         self.env = LegibleReachEnv(replace(env_config or EnvConfig(), control_mode="position"))
         period = self.model.config.downsample / record_rate
         self.steps_per_prediction = max(1, int(round(period / self.env.dt)))

@@ -28,7 +28,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,7 +38,7 @@ import numpy as np
 from robot.files import atomic_write
 from robot.model import JOINT_NAMES, joint_limits, load_model
 from robot.paths import shipped
-from robot.scenario import Scenario, ScenarioSampling, sample_scenario
+from robot.scenario import Scenario
 from robot.viewpoint import Viewpoint
 
 FORMAT = "legible-demo/1"
@@ -193,67 +193,6 @@ def add_to_index(directory: Path, new: Sequence[tuple[str, Demonstration]]) -> P
     return write_index(directory, [*existing, *new])
 
 
-# ---------------------------------------------------------------------- generation
-@dataclass(frozen=True)
-class DemoSetConfig:
-    """The shipped demonstration set: 30 per viewpoint (the paper), varied seeded scenarios."""
-
-    per_viewpoint: int = 30
-    viewpoints: tuple[str, ...] = ("side", "top")
-    seed: int = 0  # scenario seeds are seed + i; held-out evaluation uses 10_000 and up
-    include_hard_case: bool = True  # demos 0 and 1 of each viewpoint: the on-the-way scene and its swap
-    sampling: ScenarioSampling = field(default_factory=ScenarioSampling)
-
-
-def demo_scenarios(config: DemoSetConfig = DemoSetConfig()) -> list[Scenario]:
-    scenarios = []
-    for v, name in enumerate(config.viewpoints):
-        viewpoint = Viewpoint.preset(name)
-        for i in range(config.per_viewpoint):
-            seed = config.seed + v * config.per_viewpoint + i
-            if config.include_hard_case and i < 2:
-                # the paper's on-the-way scene, and the same objects with the roles swapped
-                scenario = Scenario.on_the_way(viewpoint)
-                scenario = scenario.swapped() if i == 1 else scenario
-                scenario = Scenario(scenario.goal, scenario.distraction, viewpoint, seed)
-            else:
-                scenario = sample_scenario(np.random.default_rng(seed), config.sampling, viewpoint=viewpoint, seed=seed)
-            scenarios.append(scenario)
-    return scenarios
-
-
-def generate_demos(out_dir: str | Path = DEFAULT_DEMOS_DIR, config: DemoSetConfig = DemoSetConfig(),
-                   expert=None, progress: bool = True) -> list[Path]:
-    """Plan and record every demonstration of the set into ``out_dir`` (the index last)."""
-    from planners.expert import ExpertConfig, LegibleOptimizer
-
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    optimizer = LegibleOptimizer(expert or ExpertConfig())
-    scenarios = demo_scenarios(config)
-    written: list[tuple[str, Demonstration]] = []
-    iterator: Iterable = scenarios
-    bar = None
-    if progress:
-        from robot.progress import track
-
-        bar = track(scenarios, "demonstrations", unit="demo")
-        iterator = bar
-    counts: dict[str, int] = {}
-    for scenario in iterator:
-        label = scenario.viewpoint.label
-        index = counts.get(label, 0)
-        counts[label] = index + 1
-        demo = optimizer.demonstration(scenario, seed=scenario.seed)
-        file = f"demo_{label}_{index:02d}.npz"
-        demo.save(out_dir / file)
-        written.append((file, demo))
-        if bar is not None:
-            bar.note(f"legibility {demo.info['legibility']:.2f}")
-    write_index(out_dir, written)
-    return [out_dir / f for f, _ in written]
-
-
 # ---------------------------------------------------------------------- CSV import
 def read_recording_csv(path: str | Path, degrees: bool = False) -> Demonstration:
     """Read one real recording in the CSV format of this module's docstring."""
@@ -343,7 +282,7 @@ def import_recordings(paths: Sequence[str | Path], out_dir: str | Path = DEFAULT
     out_dir.mkdir(parents=True, exist_ok=True)
     new = []
     for path, demo in zip(paths, demos, strict=False):
-        file = f"imported_{_slug(Path(path).stem)}.npz"
+        file = f"imported_{file_slug(Path(path).stem)}.npz"
         demo.save(out_dir / file)
         new.append((file, demo))
     add_to_index(out_dir, new)
@@ -351,7 +290,7 @@ def import_recordings(paths: Sequence[str | Path], out_dir: str | Path = DEFAULT
 
 
 # ---------------------------------------------------------------------- helpers
-def _slug(text: str) -> str:
+def file_slug(text: str) -> str:
     return "".join(c if c.isalnum() or c in "-_" else "_" for c in text)[:64] or "recording"
 
 
