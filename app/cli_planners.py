@@ -105,16 +105,39 @@ def plan_command(
 # ---------------------------------------------------------------------------------- demonstrations
 def demos_command(
     out: Path | None = typer.Option(None, "--out", "-o", help="folder (default data/demos/)"),
-    per_viewpoint: int | None = typer.Option(None, help="demonstrations per viewpoint (default DemoSetConfig's: the paper's 30)"),
+    per_viewpoint: int | None = typer.Option(None, help="demonstrations per --viewpoint (default DemoSetConfig's: 30)"),
+    viewpoint: list[str] | None = typer.Option(
+        None, "--viewpoint",
+        help="side, top or AZ,EL[,DIST] (repeat the option; default side and top; 'none': no fixed viewpoints)"),
+    sampled: int | None = typer.Option(None, help="also this many demonstrations, each from its own viewpoint drawn "
+                                                  "over azimuth and elevation (robot.viewpoint.ViewpointRange)"),
+    held_out: list[str] | None = typer.Option(
+        None, "--held-out", help="viewpoints the drawn ones keep away from (repeat; default the issue's four unseen ones)"),
+    held_out_margin: float | None = typer.Option(None, help="least degrees between a drawn and a held-out viewing "
+                                                            "direction (default 10)"),
+    save_rate: float | None = typer.Option(None, help="Hz the recordings are saved at (default 250; 50 keeps every 5th sample)"),
+    hard_case: bool | None = typer.Option(None, "--hard-case/--no-hard-case",
+                                          help="demos 0 and 1 of each fixed viewpoint: the on-the-way scene and its swap"),
     seed: int | None = typer.Option(None, help="scenario i of the set uses seed + i (default DemoSetConfig's)"),
+    resume: bool = typer.Option(False, help="keep the files already in the folder for the same scenarios"),
 ) -> None:
-    """Generate the legible demonstrations (30 side + 30 top) with the expert optimiser."""
-    from planners.demos import DEFAULT_DEMOS_DIR, DemoSetConfig, generate_demos
+    """Record legible demonstrations with the expert optimiser (default: the paper's 30 side + 30 top)."""
+    from planners.demo_set import DemoSetConfig, generate_demos
+    from planners.demos import DEFAULT_DEMOS_DIR
 
     if per_viewpoint is not None and per_viewpoint < 1:
         raise typer.BadParameter("must be at least 1", param_hint="--per-viewpoint")
+    views = None if viewpoint is None else tuple(v for v in viewpoint if v != "none")
+    for view in (*(views or ()), *(held_out or ())):
+        _parse_viewpoint(view)
+    try:
+        config = DemoSetConfig(**_given(per_viewpoint=per_viewpoint, viewpoints=views, sampled=sampled,
+                                        held_out=tuple(held_out) if held_out else None, held_out_margin=held_out_margin,
+                                        save_rate=save_rate, include_hard_case=hard_case, seed=seed))
+    except ValueError as err:
+        raise typer.BadParameter(str(err)) from None
     out = out or DEFAULT_DEMOS_DIR
-    paths = generate_demos(out, DemoSetConfig(**_given(per_viewpoint=per_viewpoint, seed=seed)))
+    paths = generate_demos(out, config, resume=resume)
     size = sum(p.stat().st_size for p in paths) / 1e6
     console.print(f"[green]wrote[/] {len(paths)} demonstrations ({size:.1f} MB) and index.json to {out}")
 
@@ -145,21 +168,27 @@ def train_bc_command(
     downsample: int | None = typer.Option(None, help="keep every n-th sample of the 250 Hz demos (paper: 20)"),
     state_noise: float | None = typer.Option(None, help="rad of input noise augmentation; 0 = the paper's data"),
     noise_copies: int | None = typer.Option(None, help="noisy copies of each training pair"),
-    demos_dir: Path | None = typer.Option(None, "--demos", help="demonstration folder (default data/demos/)"),
+    goal_relative: bool | None = typer.Option(None, "--goal-relative/--no-goal-relative",
+                                              help="also input goal and distraction seen from the tool tip "
+                                                   "(default BCConfig's: on; off = Table II's 15 inputs)"),
+    dagger_rounds: int | None = typer.Option(None, help="rounds of DAgger after the fit (default BCConfig's; 0 = plain BC)"),
+    demos_dir: list[Path] | None = typer.Option(
+        None, "--demos", help="demonstration folder (repeat for several; default data/demos/ and data/demos-views/)"),
     out: Path | None = typer.Option(None, "--out", "-o", help="model folder (default data/bc/)"),
 ) -> None:
-    """Behaviour cloning on the demonstrations (paper Table II)."""
-    from planners.bc import DEFAULT_BC_DIR, BCConfig, train_bc
-    from planners.demos import DEFAULT_DEMOS_DIR, DemoError
+    """Behaviour cloning on the demonstrations (paper Table II; docs/planners.md says what differs)."""
+    from planners.bc import DEFAULT_BC_DIR, DEFAULT_TRAINING_DEMOS, BCConfig, train_bc
+    from planners.demos import DemoError
 
     try:
         config = BCConfig(**_given(seed=seed, epochs=epochs, batch_size=batch_size, learning_rate=lr,
-                                   downsample=downsample, state_noise=state_noise, noise_copies=noise_copies))
+                                   downsample=downsample, state_noise=state_noise, noise_copies=noise_copies,
+                                   goal_relative=goal_relative, dagger_rounds=dagger_rounds))
     except ValueError as err:
         raise typer.BadParameter(str(err)) from None
     out = out or DEFAULT_BC_DIR
     try:
-        model = train_bc(config=config, out_dir=out, demos_dir=demos_dir or DEFAULT_DEMOS_DIR)
+        model = train_bc(config=config, out_dir=out, demos_dir=demos_dir or DEFAULT_TRAINING_DEMOS)
     except DemoError as err:
         _fail(str(err))
     s = model.summary

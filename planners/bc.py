@@ -2,25 +2,36 @@
 
 Policy: an MLP (tanh, 2 hidden layers of 40) from
 
-    [goal (3), distraction (3), joint angles (6), viewpoint encoding (3)]   -> 15 inputs
+    [goal (3), distraction (3), joint angles (6), viewpoint encoding (3)]   -> Table II's 15 inputs
+    + [goal - tool tip (3), distraction - tool tip (3)]                      (``goal_relative``)
 
 to the next joint state (6). Inputs are standardised; the network's output is the standardised
 step to the next state (next = current + step), which is the same prediction made easier to
-learn. The demonstrations (250 Hz) are downsampled by a factor of 20 first (12.5 Hz), which the
-paper found essential: on the raw data the policy jumped and halted. Training: Adam, lr 1e-3,
-1000 epochs, batch 1708 (the whole set when it is smaller), mean squared error.
+learn. The demonstrations are downsampled to one pair per 80 ms (a factor of 20 at 250 Hz,
+12.5 Hz), which the paper found essential: on the raw data the policy jumped and halted.
+Training: Adam, lr 1e-3, 1000 epochs, batch 1708 (the whole set when it is smaller), mean
+squared error.
+
+What the shipped model does beyond the paper (each a ``BCConfig`` field; docs/planners.md has
+the measurements): input-noise augmentation (``state_noise``, ``noise_copies``), the tool tip's
+view of the goal and the distraction as inputs (``goal_relative``), and training on the paper's
+60 side/top demonstrations plus ``data/demos-views`` (100 more side and top, 400 from drawn
+viewpoints; ``planners.demo_set``). DAgger (``dagger_rounds``, ``planners.bc_dagger``) is
+available and off.
 
 Rollout (``BCPlanner``): closed loop in the env with position servos. Every prediction period
-(20 / 250 Hz = 0.08 s = 2 env steps at 25 Hz) the policy sees the measured joint angles and
-predicts the next joint state, which the servos track (interpolated across the period), until
-the tool tip reaches the goal or the episode's time limit.
+(0.08 s = 2 env steps at 25 Hz) the policy sees the measured joint angles and predicts the next
+joint state, which the servos track (held for the period), until the tool tip reaches the goal
+or the episode's time limit.
 
 Artefacts in ``data/bc/``: ``policy.pt`` (weights and normalisation, loaded with
 ``weights_only=True``) and ``config.json`` (configuration, feature layout, training summary).
 """
 
+
 from __future__ import annotations
 
+import functools
 import json
 import time
 from collections.abc import Callable, Sequence
@@ -28,19 +39,24 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
 import torch
 from torch import nn
 
+from planners.demo_set import DEFAULT_VIEWS_DEMOS_DIR
 from planners.demos import DEFAULT_DEMOS_DIR, DemoLibrary, Demonstration
 from robot.env import EnvConfig, LegibleReachEnv
 from robot.files import atomic_write
+from robot.model import forward_kinematics, load_model
 from robot.paths import shipped
 from robot.rollout import rollout
 from robot.scenario import Scenario
 from robot.trajectory import Trajectory
 
 DEFAULT_BC_DIR = shipped("data", "bc")
+# The shipped model's training set: the paper's side and top demonstrations, and those beyond it.
+DEFAULT_TRAINING_DEMOS = (DEFAULT_DEMOS_DIR, DEFAULT_VIEWS_DEMOS_DIR)
 POLICY_FILE = "policy.pt"
 CONFIG_FILE = "config.json"
 FORMAT = "legible-bc/1"
@@ -59,7 +75,7 @@ class BCArtefactError(RuntimeError):
 
 @dataclass(frozen=True)
 class BCConfig:
-    """Table II of the paper, plus the rollout settings."""
+    """Table II of the paper, what the shipped model adds to it (commented), the rollout settings."""
 
     hidden: tuple[int, ...] = (40, 40)
     activation: str = "tanh"
@@ -129,31 +145,16 @@ def build_mlp(config: BCConfig, n_out: int = 6) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
-class _TipKinematics:
-    """Tool-tip positions of joint states (forward kinematics on the arm's own model)."""
-
-    def __init__(self) -> None:
-        import mujoco
-
-        from robot.model import load_model
-
-        self.model = load_model()
-        self.data = mujoco.MjData(self.model)
-
-    def tips(self, joints: np.ndarray) -> np.ndarray:
-        from robot.model import forward_kinematics
-
-        return np.array([forward_kinematics(self.model, self.data, q)[0] for q in joints])
-
-
-_KINEMATICS: _TipKinematics | None = None
+@functools.cache
+def _kinematics() -> tuple[mujoco.MjModel, mujoco.MjData]:
+    model = load_model()
+    return model, mujoco.MjData(model)
 
 
 def tool_tips(joints: np.ndarray) -> np.ndarray:
-    global _KINEMATICS
-    if _KINEMATICS is None:
-        _KINEMATICS = _TipKinematics()
-    return _KINEMATICS.tips(np.atleast_2d(joints))
+    """Tool-tip positions (n, 3) of joint states (n, 6): forward kinematics on the arm's model."""
+    model, data = _kinematics()
+    return np.array([forward_kinematics(model, data, q)[0] for q in np.atleast_2d(joints)])
 
 
 def features(scenario: Scenario, joints: np.ndarray, config: BCConfig | None = None) -> np.ndarray:
@@ -289,7 +290,8 @@ def standardisation(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def train_bc(demos: Sequence[Demonstration] | None = None, config: BCConfig = BCConfig(),
-             out_dir: str | Path | None = DEFAULT_BC_DIR, demos_dir: str | Path | Sequence[str | Path] = DEFAULT_DEMOS_DIR,
+             out_dir: str | Path | None = DEFAULT_BC_DIR,
+             demos_dir: str | Path | Sequence[str | Path] = DEFAULT_TRAINING_DEMOS,
              progress: bool = True) -> BCModel:
     """Fit the BC policy (seeded) on the demonstrations (``demos``, or every one in ``demos_dir``,
     one folder or several), with ``config.dagger_rounds`` rounds of DAgger after it, and save it

@@ -10,7 +10,7 @@ issue holds out for testing (``UNSEEN_VIEWPOINTS``) are kept out of the drawn on
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -135,14 +135,14 @@ def generate_demos(out_dir: str | Path = DEFAULT_DEMOS_DIR, config: DemoSetConfi
         bar = track(jobs, "demonstrations", unit="demo")
         iterator = bar
     for file, scenario in iterator:
-        demo = _recorded(out_dir / file, scenario) if resume else None
+        demo = _recorded(out_dir / file, scenario, config.save_rate) if resume else None
         if demo is None:
             demo = decimated(optimizer.demonstration(scenario, seed=scenario.seed), config.save_rate)
             demo.save(out_dir / file)
         written.append((file, demo))
         if bar is not None:
             bar.note(f"legibility {demo.info.get('legibility', float('nan')):.2f}")
-    write_index(out_dir, written)
+    write_index(out_dir, written, asdict(config))
     return [out_dir / f for f, _ in written]
 
 
@@ -156,11 +156,12 @@ def decimated(demo: Demonstration, rate: float) -> Demonstration:
                          {**demo.info, "recorded_rate_hz": demo.rate}, demo.name)
 
 
-def _recorded(path: Path, scenario: Scenario) -> Demonstration | None:
-    """The demonstration already at ``path`` if it is the one for ``scenario``."""
+def _recorded(path: Path, scenario: Scenario, rate: float) -> Demonstration | None:
+    """The demonstration already at ``path`` if it is the one for ``scenario``, at ``rate`` Hz."""
     try:
         demo = Demonstration.load(path)
     except DemoError:
         return None
-    same = scenarios_match(demo.scenario, scenario, 1e-9) and demo.scenario.seed == scenario.seed
+    same = (scenarios_match(demo.scenario, scenario, 1e-9) and demo.scenario.seed == scenario.seed
+            and abs(demo.rate - rate) < 1e-6 * rate)
     return demo if same else None

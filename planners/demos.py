@@ -173,24 +173,29 @@ class DemoLibrary:
         return None
 
 
-def write_index(directory: Path, demos: Sequence[tuple[str, Demonstration]]) -> Path:
-    """Index the demo files in ``directory`` (replacing the index)."""
+def write_index(directory: Path, demos: Sequence[tuple[str, Demonstration]],
+                recipe: dict[str, Any] | None = None) -> Path:
+    """Index the demo files in ``directory`` (replacing the index); ``recipe``: how the set was
+    made (``planners.demo_set.DemoSetConfig``), kept in the index as it is."""
     entries = [{"file": file, "scenario": demo.scenario.to_dict(), "source": demo.source,
                 "samples": len(demo.times), "rate_hz": round(demo.rate, 3), "sha256": _sha256(directory / file)}
                for file, demo in demos]
     path = directory / INDEX_NAME
-    atomic_write(path, lambda f: f.write(json.dumps({"format": FORMAT, "demos": entries}, indent=1).encode()))
+    index = {"format": FORMAT, **({"recipe": _jsonable(recipe)} if recipe else {}), "demos": entries}
+    atomic_write(path, lambda f: f.write(json.dumps(index, indent=1).encode()))
     return path
 
 
 def add_to_index(directory: Path, new: Sequence[tuple[str, Demonstration]]) -> Path:
     """Add (or replace, by file name) demos in an existing index."""
     existing: list[tuple[str, Demonstration]] = []
+    recipe = None
     if (directory / INDEX_NAME).exists():
         library = DemoLibrary.load(directory)
         names = {file for file, _ in new}
         existing = [(e["file"], library.get(i)) for i, e in enumerate(library.entries) if e["file"] not in names]
-    return write_index(directory, [*existing, *new])
+        recipe = json.loads((directory / INDEX_NAME).read_text()).get("recipe")
+    return write_index(directory, [*existing, *new], recipe)
 
 
 # ---------------------------------------------------------------------- CSV import

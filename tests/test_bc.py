@@ -6,7 +6,21 @@ import numpy as np
 import pytest
 import torch
 
-from planners.bc import CONFIG_FILE, FEATURES, POLICY_FILE, BCArtefactError, BCConfig, BCModel, BCPlanner, build_dataset, train_bc
+from planners.bc import (
+    CONFIG_FILE,
+    FEATURES,
+    GOAL_RELATIVE_FEATURES,
+    POLICY_FILE,
+    BCArtefactError,
+    BCConfig,
+    BCModel,
+    BCPlanner,
+    build_dataset,
+    feature_names,
+    tool_tips,
+    train_bc,
+)
+from planners.demo_set import DEFAULT_VIEWS_DEMOS_DIR
 from planners.demos import DemoLibrary
 from robot.scenario import Scenario
 
@@ -24,13 +38,32 @@ def small_model(few_demos, tmp_path_factory):
 
 
 def test_dataset_downsamples_by_twenty(few_demos):
-    x, y = build_dataset(few_demos, BCConfig(state_noise=0.0))
+    x, y = build_dataset(few_demos, BCConfig(state_noise=0.0, goal_relative=False))
     per_demo = len(few_demos[0].joints[::20]) - 1
-    assert x.shape == (4 * per_demo, len(FEATURES)) == (4 * per_demo, 15)
+    assert x.shape == (4 * per_demo, len(FEATURES)) == (4 * per_demo, 15)  # Table II's inputs
     assert y.shape == (4 * per_demo, 6)
     np.testing.assert_allclose(x[0, 6:12], few_demos[0].joints[0])
     np.testing.assert_allclose(y[0], few_demos[0].joints[20])
     np.testing.assert_allclose(x[0, 12:15], few_demos[0].scenario.viewpoint.encoding(), atol=1e-6)
+
+
+def test_goal_relative_inputs_are_the_envs_goal_and_distraction_seen_from_the_tool_tip(few_demos):
+    """The six extra inputs are the env's own observation entries 25-30 (goal - tip, distraction
+    - tip) at the same joint state, so what BC trains on is what it sees in the rollout."""
+    from dataclasses import replace
+
+    from robot.env import EnvConfig, LegibleReachEnv
+
+    config = BCConfig(state_noise=0.0)
+    assert config.goal_relative and feature_names(config) == (*FEATURES, *GOAL_RELATIVE_FEATURES)
+    demo = few_demos[2]
+    x, _ = build_dataset([demo], config)
+    assert x.shape[1] == 21
+    env = LegibleReachEnv(replace(EnvConfig(), control_mode="position"))
+    for row in (0, 20, len(x) - 1):
+        obs, _ = env.reset(options={"scenario": demo.scenario, "qpos": x[row, 6:12]})
+        np.testing.assert_allclose(x[row, 15:21], obs[25:31], atol=1e-6)
+    np.testing.assert_allclose(tool_tips(demo.joints[-1])[0], demo.scenario.goal, atol=0.02)
 
 
 def test_train_save_load_rollout(small_model, few_demos):
@@ -77,7 +110,8 @@ def test_shipped_model_has_table_ii_settings_and_reaches():
     c = model.config
     assert (c.hidden, c.activation, c.epochs, c.batch_size, c.learning_rate, c.downsample) == \
         ((40, 40), "tanh", 1000, 1708, 1e-3, 20)
-    assert model.summary["demos"] == 60
+    assert c == BCConfig()  # the shipped model is the documented default recipe
+    assert model.summary["demos"] == 60 + len(DemoLibrary.load(DEFAULT_VIEWS_DEMOS_DIR))
     library = DemoLibrary.load()
     trajectory = BCPlanner(model=model).plan(library.get(0).scenario)  # a training scene
     assert trajectory.metadata["reached_10cm"]
@@ -95,7 +129,7 @@ def test_scenario_features_follow_viewpoint():
 
     side = features(Scenario.on_the_way("side"), np.zeros(6))
     top = features(Scenario.on_the_way("top"), np.zeros(6))
-    assert side.shape == (1, 15) and not np.allclose(side[0, 12:], top[0, 12:])
+    assert side.shape == (1, 21) and not np.allclose(side[0, 12:15], top[0, 12:15])
 
 
 def test_the_shipped_model_reaches_the_goal_as_the_readme_states():
