@@ -11,7 +11,8 @@ training scenes against held-out ones, and BC's action and resting point at the 
 3. *At the goal* (held-out scenes, the expert's own plan for each, about 1 s each): the tool-tip
    step BC takes from the expert's final state (ideal: 0), and BC's resting point, iterating the
    policy from there until it stops moving (its distance to the goal is where BC settles).
-4. *Misses*: whether a failed episode ended at rest (settled off the goal) or still moving.
+4. *Misses*: where a failed episode was headed, BC's resting point from its final state: beyond
+   2 cm it settles off the goal; within, it was on its way when the 4 s episode ended.
 """
 
 from __future__ import annotations
@@ -33,7 +34,6 @@ from robot.scenario import Scenario  # noqa: E402
 from robot.viewpoint import Viewpoint  # noqa: E402
 
 TOLERANCE = 0.02
-REST_SPEED = 0.005  # m/s: slower than this over the last 0.2 s counts as at rest
 RESTING_ITERATIONS = 300
 
 
@@ -50,28 +50,32 @@ def perfect_imitator(planner: BCPlanner, demo: Demonstration) -> float:
 
 
 def closed_loop(planner: BCPlanner, scenario: Scenario) -> tuple[float, float, float]:
-    """(closest approach, final distance, final tool-tip speed) of one BC episode."""
+    """(closest approach, final distance, resting point's distance from the final state) of one
+    BC episode, m."""
     trajectory = planner.plan(scenario)
     distance = np.linalg.norm(trajectory.tip_positions - np.asarray(scenario.goal), axis=1)
-    last = np.searchsorted(trajectory.times, trajectory.times[-1] - 0.2)
-    speed = np.linalg.norm(trajectory.tip_positions[-1] - trajectory.tip_positions[last]) / max(
-        trajectory.times[-1] - trajectory.times[last], 1e-9)
-    return float(distance.min()), float(distance[-1]), float(speed)
+    return float(distance.min()), float(distance[-1]), resting_distance(planner.model, scenario, trajectory.joints[-1])
+
+
+def resting_distance(model: BCModel, scenario: Scenario, joints: np.ndarray) -> float:
+    """Distance (m) from the goal of where the policy comes to rest, iterated from ``joints``."""
+    q = np.asarray(joints, float).copy()
+    for _ in range(RESTING_ITERATIONS):
+        q = model.next_joints(scenario, q)
+    return float(np.linalg.norm(tool_tips(q)[0] - np.asarray(scenario.goal)))
 
 
 def at_the_goal(model: BCModel, demo: Demonstration) -> tuple[float, float]:
     """(tool-tip step from the expert's final state, resting point's distance to the goal), m."""
-    goal, final = np.asarray(demo.scenario.goal), demo.joints[-1]
+    final = demo.joints[-1]
     step = float(np.linalg.norm(np.diff(tool_tips(np.stack([final, model.next_joints(demo.scenario, final)])), axis=0)))
-    q = final.copy()
-    for _ in range(RESTING_ITERATIONS):
-        q = model.next_joints(demo.scenario, q)
-    return step, float(np.linalg.norm(tool_tips(q)[0] - goal))
+    return step, resting_distance(model, demo.scenario, final)
 
 
 def rates(values: list[float]) -> str:
     v = np.asarray(values)
-    return f"{np.mean(v <= TOLERANCE):4.0%} within 2 cm, {np.mean(v <= 0.1):4.0%} within 10 cm, median {100 * np.median(v):.2f} cm"
+    return (f"{np.mean(v <= TOLERANCE):4.0%} within 2 cm, {np.mean(v <= 0.1):4.0%} within 10 cm, "
+            f"median {100 * np.median(v):.2f} cm")
 
 
 def main() -> None:
@@ -101,10 +105,10 @@ def main() -> None:
         print(f"3. {view}: step from the expert's goal state median {100 * np.median(steps):.2f} cm (max "
               f"{100 * np.max(steps):.2f}); resting point {rates(list(resting))}")
         misses = [h for h in held if h[0] > TOLERANCE]
-        at_rest = [h for h in misses if h[2] < REST_SPEED]
-        print(f"4. {view}: {len(misses)} misses, {len(at_rest)} at rest at the end (settled off the goal), "
-              f"{len(misses) - len(at_rest)} still moving; final distances "
-              f"{', '.join(f'{100 * h[1]:.1f}' for h in misses)} cm")
+        off = [h for h in misses if h[2] > TOLERANCE]
+        print(f"4. {view}: {len(misses)} misses; {len(off)} settle off the goal (resting point "
+              f"{', '.join(f'{100 * h[2]:.1f}' for h in off)} cm), {len(misses) - len(off)} were on their way "
+              f"(final distances {', '.join(f'{100 * h[1]:.1f}' for h in misses if h[2] <= TOLERANCE)} cm)")
 
 
 if __name__ == "__main__":

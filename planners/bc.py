@@ -123,6 +123,7 @@ class BCConfig:
     def from_dict(cls, data: dict[str, Any]) -> BCConfig:
         known = {f.name for f in fields(cls)}
         data = {k: v for k, v in data.items() if k in known}
+        data.setdefault("goal_relative", False)  # a model saved before the field had Table II's inputs
         if "hidden" in data:
             data["hidden"] = tuple(data["hidden"])
         return cls(**data)

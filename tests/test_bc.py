@@ -141,3 +141,17 @@ def test_the_shipped_model_reaches_the_goal_as_the_readme_states():
     summary = {row["viewpoint"]: row for row in result.summary}
     assert (summary["side"]["success_rate"], summary["side"]["success_rate_10cm"]) == (0.45, 0.95)
     assert (summary["top"]["success_rate"], summary["top"]["success_rate_10cm"]) == (0.85, 1.0)
+
+
+def test_a_model_saved_before_goal_relative_inputs_loads_with_table_ii_inputs(few_demos, tmp_path):
+    """config.json files written before ``goal_relative`` existed name no such field: their
+    models have the 15 inputs of Table II and must load as such."""
+    model = train_bc(few_demos[:1], BCConfig(epochs=2, goal_relative=False, noise_copies=1), out_dir=tmp_path,
+                     progress=False)
+    meta = json.loads((tmp_path / CONFIG_FILE).read_text())
+    del meta["config"]["goal_relative"], meta["config"]["dagger_rounds"]
+    (tmp_path / CONFIG_FILE).write_text(json.dumps(meta))
+    loaded = BCModel.load(tmp_path)
+    assert not loaded.config.goal_relative and loaded.x_mean.shape == (15,)
+    q = few_demos[0].joints[0]
+    np.testing.assert_allclose(loaded.next_joints(few_demos[0].scenario, q), model.next_joints(few_demos[0].scenario, q))
