@@ -181,7 +181,7 @@ def write_index(directory: Path, demos: Sequence[tuple[str, Demonstration]],
                 "samples": len(demo.times), "rate_hz": round(demo.rate, 3), "sha256": _sha256(directory / file)}
                for file, demo in demos]
     path = directory / INDEX_NAME
-    index = {"format": FORMAT, **({"recipe": _jsonable(recipe)} if recipe else {}), "demos": entries}
+    index = {"format": FORMAT, **({"recipe": jsonable(recipe)} if recipe else {}), "demos": entries}
     atomic_write(path, lambda f: f.write(json.dumps(index, indent=1).encode()))
     return path
 
