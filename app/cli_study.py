@@ -87,7 +87,8 @@ def _serve_one(app_, host: str, port: int, url: str) -> None:
 
     import uvicorn
 
-    server = uvicorn.Server(uvicorn.Config(app_, host=host, port=port, log_level="warning", timeout_keep_alive=30))
+    config = uvicorn.Config(app_, host=host, port=port, log_level="warning", access_log=False, timeout_keep_alive=30)
+    server = uvicorn.Server(config)
 
     async def run() -> None:
         task = asyncio.create_task(server.serve())
@@ -97,7 +98,9 @@ def _serve_one(app_, host: str, port: int, url: str) -> None:
             console.print(f"listening on {url}", soft_wrap=True)
         await task
 
-    asyncio.run(run())
+    # uvicorn's own run() picks uvloop this way; serving through our own loop must ask for it.
+    with asyncio.Runner(loop_factory=config.get_loop_factory()) as runner:
+        runner.run(run())
 
 
 def _serve_workers(settings, host: str, port: int, workers: int, url: str) -> None:
@@ -113,7 +116,7 @@ def _serve_workers(settings, host: str, port: int, workers: int, url: str) -> No
     os.environ.update(env)
     console.print(f"listening on {url} ({workers} worker processes)", soft_wrap=True)
     uvicorn.run("app.api.main:app_from_environment", factory=True, host=host, port=port, workers=workers,
-                log_level="warning", timeout_keep_alive=30)
+                log_level="warning", access_log=False, timeout_keep_alive=30)
 
 
 def register(app: typer.Typer) -> None:

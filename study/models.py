@@ -9,7 +9,7 @@ from __future__ import annotations
 import secrets
 from datetime import UTC, datetime
 
-from sqlalchemy import Column, Text, UniqueConstraint
+from sqlalchemy import Column, Table, Text, UniqueConstraint
 from sqlmodel import Field, SQLModel
 
 
@@ -95,8 +95,12 @@ class Clip(SQLModel, table=True):
 
     @property
     def choices(self) -> list[str]:
-        """The object colours a participant chooses from, in a fixed (alphabetical) order."""
-        return sorted([self.goal_color, self.distraction_color])
+        return choices_of(self.goal_color, self.distraction_color)
+
+
+def choices_of(goal_color: str, distraction_color: str) -> list[str]:
+    """The object colours a participant chooses from, in a fixed (alphabetical) order."""
+    return sorted([goal_color, distraction_color])
 
 
 class Participant(SQLModel, table=True):
@@ -147,3 +151,11 @@ class Trial(SQLModel, table=True):
     correct: bool | None = None
     score: float | None = None
     reaction_time_ms: float | None = None
+
+
+# The tables as SQLAlchemy Core sees them, for queries written on columns (``TRIAL.c.answered_at``)
+# rather than on the models' attributes, which type checkers read as plain values.
+STUDY: Table = SQLModel.metadata.tables["study"]
+CLIP: Table = SQLModel.metadata.tables["clip"]
+PARTICIPANT: Table = SQLModel.metadata.tables["participant"]
+TRIAL: Table = SQLModel.metadata.tables["trial"]

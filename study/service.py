@@ -10,17 +10,19 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
 
-from sqlalchemy import func, update
+from sqlalchemy import bindparam, func, insert, select, update
 from sqlalchemy.exc import IntegrityError
-from sqlmodel import Session, select
+from sqlalchemy.orm.attributes import set_committed_value
+from sqlmodel import Session, col
 
 from study.catalogue import clips_in_assignment
 from study.definition import StudyDefinition, study_from_dict
 from study.design import insert_attention, study_order
-from study.models import Clip, Participant, Study, Trial, utcnow
+from study.models import CLIP, PARTICIPANT, STUDY, TRIAL, Clip, Participant, Study, opaque_id, utcnow
 
 
 class ServiceError(Exception):
@@ -41,18 +43,75 @@ def definition_of(study: Study) -> StudyDefinition:
 
 
 def get_study(session: Session, slug: str) -> Study:
-    study = session.exec(select(Study).where(Study.slug == slug)).first()
+    study = session.scalars(select(Study).where(col(Study.slug) == slug)).first()
     if study is None:
         raise ServiceError("not_found", f"no study called {slug!r}")
     return study
 
 
+def study_id(study: Study) -> int:
+    """A stored study's id (a Study that was never stored has none)."""
+    if study.id is None:
+        raise ValueError(f"study {study.slug!r} is not stored yet")
+    return study.id
+
+
+def study_of(session: Session, participant: Participant) -> Study:
+    study = session.get(Study, participant.study_id)
+    if study is None:  # the foreign key makes this impossible; a clear message if it happens anyway
+        raise ServiceError("not_found", "this participant's study no longer exists")
+    return study
+
+
 def list_studies(session: Session) -> list[Study]:
-    return list(session.exec(select(Study).order_by(Study.id)))
+    return list(session.scalars(select(Study).order_by(col(Study.id))))
 
 
 def active_clips(session: Session, study: Study) -> list[Clip]:
-    return list(session.exec(select(Clip).where(Clip.study_id == study.id, Clip.active == True)))  # noqa: E712
+    return list(session.scalars(select(Clip).where(col(Clip.study_id) == study.id, col(Clip.active).is_(True))))
+
+
+_ACTIVE_CLIP_IDS = (select(CLIP.c.id).where(CLIP.c.study_id == bindparam("sid"), CLIP.c.active.is_(True))
+                    .order_by(CLIP.c.id))
+
+
+@dataclass
+class _Presentable:
+    ids: tuple[str, ...]  # the study's active clip ids, sorted
+    clips: list[Clip]  # those clips, detached from any session: read them, never change them
+    totals: dict[str, int] = field(default_factory=dict)  # definition text -> trials per participant
+
+
+_PRESENTABLE: dict[int, _Presentable] = {}
+
+
+def _presentable(session: Session, study: Study) -> _Presentable:
+    """A clip row never changes once built; only which rows are active does (``legible clips
+    build``). So each process keeps a study's active clips under the tuple of their ids, and a
+    call reads just those ids - not every clip as an ORM object at each new session and consent."""
+    ids = tuple(session.scalars(_ACTIVE_CLIP_IDS, {"sid": study_id(study)}))
+    cached = _PRESENTABLE.get(study_id(study))
+    if cached is None or cached.ids != ids:
+        # A session of its own, closed at once: its objects keep their values, detached.
+        with Session(session.get_bind(), expire_on_commit=False) as loader:
+            clips = list(loader.scalars(select(Clip).where(col(Clip.id).in_(ids)).order_by(col(Clip.id))))
+        cached = _PRESENTABLE[study_id(study)] = _Presentable(ids, clips)
+    return cached
+
+
+def presentable_clips(session: Session, study: Study) -> list[Clip]:
+    """The study's active clips, for ``presentation`` (which only reads them)."""
+    return _presentable(session, study).clips
+
+
+def trials_before_consent(session: Session, study: Study) -> int:
+    """How many trials a participant will have (their trials are made at consent)."""
+    cached = _presentable(session, study)
+    total = cached.totals.get(study.definition_json)
+    if total is None:
+        total = cached.totals[study.definition_json] = len(presentation(
+            definition_of(study), clips_in_assignment(cached.clips, 0), 0, study.slug))
+    return total
 
 
 def get_participant(session: Session, participant_id: str, study: Study | None = None) -> Participant:
@@ -110,13 +169,12 @@ def start_session(session: Session, slug: str, participant_id: str | None = None
                 not prolific_pid or participant.prolific_pid == prolific_pid):
             return participant
     if prolific_pid:
-        found = session.exec(select(Participant).where(Participant.study_id == study.id,
-                                                       Participant.prolific_pid == prolific_pid)).first()
+        found = _prolific_participant(session, study, prolific_pid)
         if found is not None:
             return _resume_prolific(found, participant_id, prolific_session_id)
     if before_create is not None:
         before_create()
-    participant = Participant(study_id=study.id, prolific_pid=prolific_pid or None,
+    participant = Participant(study_id=study_id(study), prolific_pid=prolific_pid or None,
                               prolific_study_id=prolific_study_id or None,
                               prolific_session_id=prolific_session_id or None, user_agent=user_agent[:512],
                               simulated=simulated)
@@ -129,29 +187,34 @@ def start_session(session: Session, slug: str, participant_id: str | None = None
     except IntegrityError:
         # The same Prolific participant opened the study twice at once: the other request won.
         session.rollback()
-        found = session.exec(select(Participant).where(Participant.study_id == study.id,
-                                                       Participant.prolific_pid == prolific_pid)).first()
+        found = _prolific_participant(session, study, prolific_pid) if prolific_pid else None
         if found is None:
             raise
         return _resume_prolific(found, participant_id, prolific_session_id)
-    session.refresh(participant)
-    return participant
+    return participant  # every column has its value already (the session does not expire on commit)
+
+
+def _prolific_participant(session: Session, study: Study, prolific_pid: str) -> Participant | None:
+    return session.scalars(select(Participant).where(col(Participant.study_id) == study.id,
+                                                     col(Participant.prolific_pid) == prolific_pid)).first()
+
+
+_COUNTS = select(func.count(TRIAL.c.id), func.count(TRIAL.c.answered_at)).where(
+    TRIAL.c.participant_id == bindparam("pid"))
 
 
 def _counts(session: Session, participant: Participant) -> tuple[int, int]:
     """(trials, answered trials) of a participant, in one query."""
-    total, answered = session.exec(select(func.count(Trial.id), func.count(Trial.answered_at)).where(
-        Trial.participant_id == participant.id)).one()
+    total, answered = session.execute(_COUNTS, {"pid": participant.id}).one()
     return int(total), int(answered)
 
 
 def state(session: Session, participant: Participant) -> dict[str, Any]:
-    study = session.get(Study, participant.study_id)
+    study = study_of(session, participant)
     definition = definition_of(study)
     if participant.consented_at is None:
         # No trials yet (they come with the sequence number at consent): say how many there will be.
-        total, answered = len(presentation(definition, clips_in_assignment(active_clips(session, study), 0), 0,
-                                           study.slug)), 0
+        total, answered = trials_before_consent(session, study), 0
     else:
         total, answered = _counts(session, participant)
     if participant.completed_at is not None:
@@ -171,6 +234,16 @@ def state(session: Session, participant: Participant) -> dict[str, Any]:
     return out
 
 
+_CLAIM_CONSENT = (update(PARTICIPANT).where(PARTICIPANT.c.id == bindparam("pid"), PARTICIPANT.c.consented_at.is_(None))
+                  .values(consented_at=bindparam("now", type_=PARTICIPANT.c.consented_at.type)))
+_TAKE_NUMBER = (update(STUDY).where(STUDY.c.id == bindparam("sid")).values(next_sequence=STUDY.c.next_sequence + 1)
+                .returning(STUDY.c.next_sequence))
+_SET_ORDER = (update(PARTICIPANT).where(PARTICIPANT.c.id == bindparam("pid"))
+              .values(sequence=bindparam("v_sequence"), order_json=bindparam("v_order"),
+                      color_assignment=bindparam("v_assignment")))
+_NEW_TRIAL = insert(TRIAL)
+
+
 def consent(session: Session, participant: Participant, color_bit: int = 0) -> None:
     """Record consent and only now give the participant a sequence number (so abandoned landing
     pages take none), the presentation order it implies, a colour version and the trials - all
@@ -179,43 +252,43 @@ def consent(session: Session, participant: Participant, color_bit: int = 0) -> N
     so numbers are distinct and, as a failed transaction gives its number back, contiguous."""
     if participant.consented_at is not None:
         return
-    study = session.get(Study, participant.study_id)
+    study = study_of(session, participant)
     definition = definition_of(study)
-    all_clips = active_clips(session, study)
+    all_clips = presentable_clips(session, study)
     # Refuse before writing if there is nothing to show.
     presentation(definition, clips_in_assignment(all_clips, 0), 0, study.slug)
     # The reads above hold no lock (READ COMMITTED on PostgreSQL; no transaction is open on
     # SQLite until the first write), so the first UPDATE below is where a consent queues.
+    conn = session.connection()
     now = utcnow()
-    claimed = session.execute(update(Participant).where(Participant.id == participant.id,
-                                                        Participant.consented_at.is_(None))
-                              .values(consented_at=now).execution_options(synchronize_session=False))
-    if claimed.rowcount == 0:  # a concurrent request consented for this participant
-        session.rollback()
+    if conn.execute(_CLAIM_CONSENT, {"pid": participant.id, "now": now}).rowcount == 0:
+        session.rollback()  # a concurrent request consented for this participant
         session.refresh(participant)
         return
     if participant.sequence is not None:  # made by an older version, with its number and trials
         session.commit()
         session.refresh(participant)
         return
-    number = session.execute(update(Study).where(Study.id == study.id)
-                             .values(next_sequence=Study.next_sequence + 1).returning(Study.next_sequence)
-                             .execution_options(synchronize_session=False)).scalar_one() - 1
+    number = conn.execute(_TAKE_NUMBER, {"sid": study_id(study)}).scalar_one() - 1
     # Consecutive participants alternate colour assignments; the secret's bit says who starts.
     assignment = (number % 2) ^ (color_bit & 1)
     order = presentation(definition, clips_in_assignment(all_clips, assignment), number, study.slug)
-    session.execute(update(Participant).where(Participant.id == participant.id).values(
-        sequence=number, order_json=json.dumps([c.id for c in order]),
-        color_assignment=assignment).execution_options(synchronize_session=False))
-    for position, clip in enumerate(order):
-        session.add(Trial(participant_id=participant.id, position=position, role=clip.role, clip_id=clip.id))
+    order_json = json.dumps([c.id for c in order])
+    conn.execute(_SET_ORDER, {"pid": participant.id, "v_sequence": number, "v_order": order_json,
+                              "v_assignment": assignment})
+    # One multi-row INSERT, not an ORM object per trial.
+    conn.execute(_NEW_TRIAL, [{"id": opaque_id(), "participant_id": participant.id, "position": position,
+                               "role": clip.role, "clip_id": clip.id, "plays": 0, "implausible_timing": False}
+                              for position, clip in enumerate(order)])
     session.commit()
-    session.refresh(participant)
+    # What was written, without reading it back (set as the stored state, so nothing is flushed again).
+    for name, value in (("consented_at", now), ("sequence", number), ("order_json", order_json),
+                        ("color_assignment", assignment)):
+        set_committed_value(participant, name, value)
 
 
 def submit_questionnaire(session: Session, participant: Participant, answers: dict[str, str]) -> None:
-    study = session.get(Study, participant.study_id)
-    definition = definition_of(study)
+    definition = definition_of(study_of(session, participant))
     questions = {q.id: q for q in definition.questionnaire}
     if not questions:
         raise ServiceError("conflict", "this study has no questionnaire")
@@ -253,4 +326,4 @@ def complete(session: Session, participant: Participant) -> dict[str, Any]:
     participant.completed_at = utcnow()
     session.add(participant)
     session.commit()
-    return state(session, participant)
+    return {**current, "stage": "done", **_completion(definition_of(study_of(session, participant)), participant)}

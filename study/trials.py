@@ -1,6 +1,13 @@
-"""One trial's requests, each its own transaction: the current trial (a read: it writes
-nothing), play (playback starts; counted, timed on the server), pause (final, recorded before
-the guess) and answer (locked and scored, one UPDATE).
+"""One trial's requests: the current trial (a read: it writes nothing), play (playback starts;
+counted, timed on the server), pause (final, recorded before the guess) and answer (locked and
+scored). These are the study's hot path (four requests per answer), so each is one read and at
+most one write, in SQLAlchemy Core on a plain connection: no ORM objects, no unit of work.
+
+Each write is a single UPDATE whose WHERE clause re-checks everything it depends on (the trial
+still open, no earlier trial unanswered), so it is atomic on its own and needs no transaction
+around the read before it: the caller may hand an AUTOCOMMIT connection (the API does: one
+round trip per statement on PostgreSQL, no BEGIN or COMMIT), and ``conn.commit()`` after each
+write keeps a transactional connection correct too.
 
 Timing the server can check: the wall-clock time between the recorded playback start and the
 recorded pause can never be shorter than the media time at the pause (less
@@ -17,11 +24,10 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import bindparam, func, update
-from sqlmodel import Session, select
+from sqlalchemy import Connection, Row, bindparam, exists, func, select, update
 
 from study import scoring
-from study.models import Clip, Participant, Trial, as_utc, utcnow
+from study.models import CLIP, PARTICIPANT, TRIAL, Clip, as_utc, choices_of, utcnow
 from study.service import ServiceError
 
 # How much shorter (s) than the media time the server's measured time may be: clock
@@ -57,35 +63,75 @@ class ClipFacts:
 
 
 _CLIP_FACTS: dict[str, ClipFacts] = {}
+_CLIP_ROW = select(CLIP.c.duration, CLIP.c.media_type, CLIP.c.filename, CLIP.c.goal_color,
+                   CLIP.c.distraction_color).where(CLIP.c.id == bindparam("cid"))
 
 
-def clip_facts(session: Session, clip_id: str) -> ClipFacts:
+def clip_facts(conn: Connection, clip_id: str) -> ClipFacts:
     facts = _CLIP_FACTS.get(clip_id)
     if facts is None:
-        clip = session.get(Clip, clip_id)
-        facts = ClipFacts(clip.duration, clip.media_type, tuple(clip.choices), clip_file(clip))
+        row = conn.execute(_CLIP_ROW, {"cid": clip_id}).first()
+        if row is None:
+            raise ServiceError("not_found", "unknown clip id")
+        facts = ClipFacts(float(row.duration), row.media_type, tuple(choices_of(row.goal_color, row.distraction_color)),
+                          ClipFile(row.filename, row.goal_color, row.distraction_color))
         if len(_CLIP_FACTS) > 100_000:
             _CLIP_FACTS.clear()
         _CLIP_FACTS[clip_id] = facts
     return facts
 
 
-# A trial request reads its trial and participant as one row of plain columns (no ORM objects:
-# this is the hot path) and writes with one UPDATE built once, here, with bound parameters.
-_TRIAL_COLUMNS = (Trial.id, Trial.participant_id, Trial.position, Trial.clip_id, Trial.paused, Trial.t_pause,
-                  Trial.t_pause_reported, Trial.play_started_at, Trial.paused_at, Trial.answered_at,
-                  Trial.implausible_timing, Trial.guess)
-_OPEN = (select(*_TRIAL_COLUMNS, Participant.consented_at, Participant.completed_at, Participant.color_assignment)
-         .join(Participant, Participant.id == Trial.participant_id)
-         .where(Trial.id == bindparam("tid"), Trial.participant_id == bindparam("b_pid")))
-_RELOAD = select(*_TRIAL_COLUMNS).where(Trial.id == bindparam("tid"))
+# Every statement is built once, here, with bound parameters: SQLAlchemy compiles each once
+# per process and caches it.
+_TRIAL_COLUMNS = (TRIAL.c.id, TRIAL.c.participant_id, TRIAL.c.position, TRIAL.c.clip_id, TRIAL.c.paused,
+                  TRIAL.c.t_pause, TRIAL.c.t_pause_reported, TRIAL.c.play_started_at, TRIAL.c.paused_at,
+                  TRIAL.c.answered_at, TRIAL.c.implausible_timing, TRIAL.c.guess)
+_OPEN = (select(*_TRIAL_COLUMNS, PARTICIPANT.c.consented_at, PARTICIPANT.c.completed_at)
+         .select_from(TRIAL.join(PARTICIPANT, PARTICIPANT.c.id == TRIAL.c.participant_id))
+         .where(TRIAL.c.id == bindparam("tid"), TRIAL.c.participant_id == bindparam("b_pid")))
+_RELOAD = select(*_TRIAL_COLUMNS).where(TRIAL.c.id == bindparam("tid"))
+_PARTICIPANT_EXISTS = select(PARTICIPANT.c.id).where(PARTICIPANT.c.id == bindparam("pid"))
+# The participant and all their trials, in order, in one query (no trials before consent).
+_SESSION_TRIALS = (select(PARTICIPANT.c.consented_at, TRIAL.c.id, TRIAL.c.position, TRIAL.c.role, TRIAL.c.clip_id,
+                          TRIAL.c.answered_at, TRIAL.c.paused_at, TRIAL.c.t_pause_reported, TRIAL.c.plays)
+                   .select_from(PARTICIPANT.outerjoin(TRIAL, TRIAL.c.participant_id == PARTICIPANT.c.id))
+                   .where(PARTICIPANT.c.id == bindparam("pid")).order_by(TRIAL.c.position))
+_TRIAL_CLIP = (select(TRIAL.c.clip_id).where(TRIAL.c.id == bindparam("tid"),
+                                             TRIAL.c.participant_id == bindparam("pid")))
+
+_EARLIER = TRIAL.alias("earlier")
+_TIME = TRIAL.c.paused_at.type
+# No earlier trial of the participant is unanswered: checked inside each UPDATE, so keeping
+# the order costs no query of its own.
+_FIRST_OPEN = ~exists().where(_EARLIER.c.participant_id == bindparam("b_pid"),
+                              _EARLIER.c.position < bindparam("b_position"), _EARLIER.c.answered_at.is_(None))
+_STILL_OPEN = (TRIAL.c.id == bindparam("tid"), TRIAL.c.paused_at.is_(None), TRIAL.c.answered_at.is_(None),
+               _FIRST_OPEN)
+_PLAY = (update(TRIAL).where(*_STILL_OPEN)
+         .values(plays=TRIAL.c.plays + 1, play_started_at=bindparam("now", type_=_TIME),
+                 served_at=func.coalesce(TRIAL.c.served_at, bindparam("now", type_=_TIME)))
+         .returning(TRIAL.c.plays))
+_PAUSE = (update(TRIAL).where(*_STILL_OPEN)
+          .values(paused=True, t_pause=bindparam("v_t_pause"), t_pause_reported=bindparam("v_reported"),
+                  paused_at=bindparam("now", type_=_TIME), implausible_timing=bindparam("v_flagged")))
+_ANSWER = (update(TRIAL).where(TRIAL.c.id == bindparam("tid"), TRIAL.c.answered_at.is_(None), _FIRST_OPEN)
+           .values(answered_at=bindparam("now", type_=_TIME), paused=bindparam("v_paused"),
+                   t_pause=bindparam("v_t_pause"), t_pause_reported=bindparam("v_reported"),
+                   paused_at=bindparam("v_paused_at", type_=_TIME), implausible_timing=bindparam("v_flagged"),
+                   t_video=bindparam("v_t_video"), guess=bindparam("v_guess"), correct=bindparam("v_correct"),
+                   score=bindparam("v_score"), reaction_time_ms=bindparam("v_reaction")))
+_EARLIER_OPEN = select(func.count()).select_from(TRIAL).where(
+    TRIAL.c.participant_id == bindparam("pid"), TRIAL.c.position < bindparam("position"),
+    TRIAL.c.answered_at.is_(None))
+
+TrialRow = Row[Any]
 
 
-def _open(session: Session, participant_id: str, trial_id: str):
+def _open(conn: Connection, participant_id: str, trial_id: str) -> TrialRow:
     """The trial with its participant's state, in one query; refused before consent and after completion."""
-    row = session.execute(_OPEN, {"tid": trial_id, "b_pid": participant_id}).first()
+    row = conn.execute(_OPEN, {"tid": trial_id, "b_pid": participant_id}).first()
     if row is None:
-        if session.get(Participant, participant_id) is None:
+        if conn.execute(_PARTICIPANT_EXISTS, {"pid": participant_id}).first() is None:
             raise ServiceError("not_found", "unknown participant id (start again from the study link)")
         raise ServiceError("not_found", "unknown trial id for this participant")
     if row.consented_at is None:
@@ -95,41 +141,12 @@ def _open(session: Session, participant_id: str, trial_id: str):
     return row
 
 
-def _reload(session: Session, trial_id: str):
-    return session.execute(_RELOAD, {"tid": trial_id}).one()
+def _reload(conn: Connection, trial_id: str) -> TrialRow:
+    return conn.execute(_RELOAD, {"tid": trial_id}).one()
 
 
-_EARLIER = Trial.__table__.alias("earlier")
-_TIME = Trial.__table__.c.paused_at.type
-# No earlier trial of the participant is unanswered: checked inside each UPDATE, so keeping
-# the order costs no query of its own.
-_FIRST_OPEN = ~select(_EARLIER.c.id).where(_EARLIER.c.participant_id == bindparam("b_pid"),
-                                           _EARLIER.c.position < bindparam("b_position"),
-                                           _EARLIER.c.answered_at.is_(None)).exists()
-_PLAY = (update(Trial).where(Trial.id == bindparam("tid"), Trial.paused_at.is_(None), Trial.answered_at.is_(None),
-                             _FIRST_OPEN)
-         .values(plays=Trial.plays + 1, play_started_at=bindparam("now", type_=_TIME),
-                 served_at=func.coalesce(Trial.served_at, bindparam("now", type_=_TIME)))
-         .returning(Trial.plays).execution_options(synchronize_session=False))
-_PAUSE = (update(Trial).where(Trial.id == bindparam("tid"), Trial.paused_at.is_(None), Trial.answered_at.is_(None),
-                              _FIRST_OPEN)
-          .values(paused=True, t_pause=bindparam("v_t_pause"), t_pause_reported=bindparam("v_reported"),
-                  paused_at=bindparam("now", type_=_TIME), implausible_timing=bindparam("v_flagged"))
-          .execution_options(synchronize_session=False))
-_ANSWER = (update(Trial).where(Trial.id == bindparam("tid"), Trial.answered_at.is_(None), _FIRST_OPEN)
-           .values(answered_at=bindparam("now", type_=_TIME), paused=bindparam("v_paused"),
-                   t_pause=bindparam("v_t_pause"), t_pause_reported=bindparam("v_reported"),
-                   paused_at=bindparam("v_paused_at", type_=_TIME), implausible_timing=bindparam("v_flagged"),
-                   t_video=bindparam("v_t_video"), guess=bindparam("v_guess"), correct=bindparam("v_correct"),
-                   score=bindparam("v_score"), reaction_time_ms=bindparam("v_reaction"))
-           .execution_options(synchronize_session=False))
-
-
-def _out_of_order(session: Session, trial) -> ServiceError:
-    earlier = session.exec(select(func.count(Trial.id)).where(
-        Trial.participant_id == trial.participant_id, Trial.position < trial.position,
-        Trial.answered_at.is_(None))).one()
-    if earlier:
+def _out_of_order(conn: Connection, trial: TrialRow) -> ServiceError:
+    if conn.execute(_EARLIER_OPEN, {"pid": trial.participant_id, "position": trial.position}).scalar_one():
         return ServiceError("conflict", "answer the earlier trials first, in order")
     return ServiceError("conflict", "this trial changed meanwhile (another request); reload the page")
 
@@ -143,62 +160,60 @@ def implausible(play_started_at: datetime | None, at: datetime, t_media: float) 
     return elapsed < 0 or elapsed < t_media - PLAUSIBILITY_TOLERANCE_S
 
 
-def current_trial(session: Session, participant: Participant) -> dict[str, Any]:
+def current_trial(conn: Connection, participant_id: str) -> dict[str, Any]:
     """The first unanswered trial, as the page needs it: where it stands (``step``: play, or
     answer once a pause is recorded, with the media time of the frozen frame) and how many
-    viewings it had. Writes nothing."""
-    if participant.consented_at is None:
+    viewings it had. One query; writes nothing."""
+    rows = conn.execute(_SESSION_TRIALS, {"pid": participant_id}).all()
+    if not rows:
+        raise ServiceError("not_found", "unknown participant id (start again from the study link)")
+    if rows[0].consented_at is None:
         raise ServiceError("conflict", "consent first (POST .../consent)")
-    rows = list(session.exec(select(Trial.id, Trial.position, Trial.role, Trial.clip_id, Trial.answered_at,
-                                    Trial.paused_at, Trial.t_pause_reported, Trial.plays)
-                             .where(Trial.participant_id == participant.id).order_by(Trial.position)))
     study_trials = [r for r in rows if r.role != "practice"]
     for row in rows:
         if row.answered_at is None:
-            clip = clip_facts(session, row.clip_id)
+            clip = clip_facts(conn, row.clip_id)
             # Study trials are numbered 1..N among themselves; the practice clip is not counted.
             number = 0 if row.role == "practice" else 1 + sum(1 for r in study_trials if r.position < row.position)
             return {"trial_id": row.id, "position": number, "total": len(study_trials),
                     "practice": row.role == "practice",
-                    "video_url": f"/api/sessions/{participant.id}/trials/{row.id}/video",
+                    "video_url": f"/api/sessions/{participant_id}/trials/{row.id}/video",
                     "media_type": clip.media_type, "choices": list(clip.choices),
                     "step": "answer" if row.paused_at is not None else "play",
                     "paused_at": row.t_pause_reported if row.paused_at is not None else None, "plays": row.plays}
     raise ServiceError("conflict", "every trial is answered; go on to the questionnaire or completion")
 
 
-def trial_video(session: Session, participant_id: str, trial_id: str) -> tuple[ClipFacts, ClipFile]:
-    row = session.exec(select(Trial.clip_id, Participant.color_assignment)
-                       .join(Participant, Participant.id == Trial.participant_id)
-                       .where(Trial.id == trial_id, Trial.participant_id == participant_id)).first()
-    if row is None:
+def trial_video(conn: Connection, participant_id: str, trial_id: str) -> ClipFacts:
+    """The clip of a participant's trial (consent gave them the rows of their colour assignment)."""
+    clip_id = conn.execute(_TRIAL_CLIP, {"tid": trial_id, "pid": participant_id}).scalar_one_or_none()
+    if clip_id is None:
         raise ServiceError("not_found", "unknown trial id for this participant")
-    facts = clip_facts(session, row.clip_id)
-    return facts, facts.file
+    return clip_facts(conn, clip_id)
 
 
-def play(session: Session, participant_id: str, trial_id: str) -> dict[str, Any]:
+def play(conn: Connection, participant_id: str, trial_id: str) -> dict[str, Any]:
     """Record that playback starts now (the page waits for this before it plays). Each call is
     one more viewing: a reload during playback makes it two. Refused after the pause."""
-    trial = _open(session, participant_id, trial_id)
+    trial = _open(conn, participant_id, trial_id)
     if trial.answered_at is not None or trial.paused_at is not None:
         raise ServiceError("conflict", "this trial's video was already paused; the pause is final")
-    plays = session.execute(_PLAY, {"tid": trial_id, "b_pid": trial.participant_id, "b_position": trial.position,
-                                    "now": utcnow()}).scalar_one_or_none()
-    session.commit()
+    plays = conn.execute(_PLAY, {"tid": trial_id, "b_pid": trial.participant_id, "b_position": trial.position,
+                                 "now": utcnow()}).scalar_one_or_none()
+    conn.commit()
     if plays is None:
-        trial = _reload(session, trial_id)
+        trial = _reload(conn, trial_id)
         if trial.paused_at is not None or trial.answered_at is not None:
             raise ServiceError("conflict", "this trial's video was already paused; the pause is final")
-        raise _out_of_order(session, trial)
+        raise _out_of_order(conn, trial)
     return {"trial_id": trial_id, "plays": plays}
 
 
-def pause(session: Session, participant_id: str, trial_id: str, t_pause: float) -> dict[str, Any]:
+def pause(conn: Connection, participant_id: str, trial_id: str, t_pause: float) -> dict[str, Any]:
     """Record the pause at media time ``t_pause``: final (the same pause again is accepted,
     another one refused), and stored before the participant names the object."""
-    trial = _open(session, participant_id, trial_id)
-    clip = clip_facts(session, trial.clip_id)
+    trial = _open(conn, participant_id, trial_id)
+    clip = clip_facts(conn, trial.clip_id)
     try:
         stored = scoring.validate_pause(t_pause, True, clip.duration)
     except scoring.PauseTimeError as err:
@@ -206,34 +221,33 @@ def pause(session: Session, participant_id: str, trial_id: str, t_pause: float) 
     if trial.paused_at is not None or trial.answered_at is not None:
         return _same_pause(trial, t_pause)
     now = utcnow()
-    done = session.execute(_PAUSE, {"tid": trial_id, "b_pid": trial.participant_id, "b_position": trial.position,
-                                    "now": now, "v_t_pause": stored, "v_reported": t_pause,
-                                    "v_flagged": implausible(trial.play_started_at, now, stored)})
-    session.commit()
+    done = conn.execute(_PAUSE, {"tid": trial_id, "b_pid": trial.participant_id, "b_position": trial.position,
+                                 "now": now, "v_t_pause": stored, "v_reported": t_pause,
+                                 "v_flagged": implausible(trial.play_started_at, now, stored)})
+    conn.commit()
     if done.rowcount == 0:  # a concurrent request recorded a pause first, or the order is wrong
-        trial = _reload(session, trial_id)
+        trial = _reload(conn, trial_id)
         if trial.paused_at is None and trial.answered_at is None:
-            raise _out_of_order(session, trial)
+            raise _out_of_order(conn, trial)
         return _same_pause(trial, t_pause)
     return {"trial_id": trial_id, "t_pause": t_pause, "repeated": False}
 
 
-def _same_pause(trial, t_pause: float) -> dict[str, Any]:
+def _same_pause(trial: TrialRow, t_pause: float) -> dict[str, Any]:
     if trial.paused is not True or abs((trial.t_pause_reported or 0.0) - t_pause) > 1e-6:
         raise ServiceError("conflict", f"this trial's pause is already recorded at {trial.t_pause_reported} s "
                                        "(or it was watched to the end); the pause is final")
     return {"trial_id": trial.id, "t_pause": t_pause, "repeated": True}
 
 
-def answer(session: Session, participant_id: str, trial_id: str, paused: bool, t_pause: float | None,
+def answer(conn: Connection, participant_id: str, trial_id: str, paused: bool, t_pause: float | None,
            guess: str, reaction_time_ms: float | None) -> dict[str, Any]:
     """Lock the answer of one trial and score it, in one UPDATE. With a recorded pause the
     answer must agree with it; without one, a pause is taken as recorded now (and is
     implausible unless playback started long enough before). A repeated identical submission
     returns the same result; a different answer to an answered trial is refused (conflict)."""
-    trial = _open(session, participant_id, trial_id)
-    clip = clip_facts(session, trial.clip_id)
-    shown = clip.file
+    trial = _open(conn, participant_id, trial_id)
+    clip = clip_facts(conn, trial.clip_id)
     if guess not in clip.choices:
         raise ServiceError("invalid", f"guess must be one of the clip's objects: {', '.join(clip.choices)}; got {guess!r}")
     if reaction_time_ms is not None and not (0 <= reaction_time_ms < 3.6e6):
@@ -241,42 +255,45 @@ def answer(session: Session, participant_id: str, trial_id: str, paused: bool, t
     if paused and t_pause is None and trial.paused:
         t_pause = trial.t_pause_reported  # the page may leave out the pause it already recorded
     if trial.answered_at is not None:
-        try:
-            return _repeat(trial, paused, scoring.validate_pause(t_pause, paused, clip.duration), guess)
-        except scoring.PauseTimeError as err:
-            raise ServiceError("invalid", str(err)) from None
+        return _repeat(trial, paused, _stored_pause(t_pause, paused, clip.duration), guess)
+    paused_at: datetime | None
     if trial.paused_at is not None:
-        if not paused or abs(t_pause - (trial.t_pause_reported or 0.0)) > 1e-6:
+        recorded = float(trial.t_pause_reported or 0.0)
+        if not paused or t_pause is None or abs(t_pause - recorded) > 1e-6:
             raise ServiceError("conflict", f"this trial's pause is recorded at {trial.t_pause_reported} s; "
                                            "the pause is final and the answer must say so")
         stored_pause, flagged, paused_at = float(trial.t_pause), bool(trial.implausible_timing), trial.paused_at
     else:
-        try:
-            stored_pause = scoring.validate_pause(t_pause, paused, clip.duration)
-        except scoring.PauseTimeError as err:
-            raise ServiceError("invalid", str(err)) from None
+        stored_pause = _stored_pause(t_pause, paused, clip.duration)
         now = utcnow()
         # Not paused: the clip was watched to its end, t_video after the playback start.
         flagged = implausible(trial.play_started_at, now, stored_pause)
         paused_at = now if paused else None
-    correct = guess == shown.goal_color
-    value = scoring.score(stored_pause, clip.duration, correct)
-    result = session.execute(_ANSWER, {
+    correct = guess == clip.file.goal_color
+    result = conn.execute(_ANSWER, {
         "tid": trial_id, "b_pid": trial.participant_id, "b_position": trial.position, "now": utcnow(),
         "v_paused": paused, "v_t_pause": stored_pause,
         "v_reported": trial.t_pause_reported if trial.paused_at is not None else t_pause,
         "v_paused_at": paused_at, "v_flagged": flagged, "v_t_video": clip.duration, "v_guess": guess,
-        "v_correct": correct, "v_score": value, "v_reaction": reaction_time_ms})
-    session.commit()
+        "v_correct": correct, "v_score": scoring.score(stored_pause, clip.duration, correct),
+        "v_reaction": reaction_time_ms})
+    conn.commit()
     if result.rowcount == 0:  # another request answered it in between, or the order is wrong
-        trial = _reload(session, trial_id)
+        trial = _reload(conn, trial_id)
         if trial.answered_at is None:
-            raise _out_of_order(session, trial)
+            raise _out_of_order(conn, trial)
         return _repeat(trial, paused, stored_pause, guess)
     return {"trial_id": trial_id, "locked": True, "repeated": False}
 
 
-def _repeat(trial, paused: bool, t_pause: float, guess: str) -> dict[str, Any]:
+def _stored_pause(t_pause: float | None, paused: bool, duration: float) -> float:
+    try:
+        return scoring.validate_pause(t_pause, paused, duration)
+    except scoring.PauseTimeError as err:
+        raise ServiceError("invalid", str(err)) from None
+
+
+def _repeat(trial: TrialRow, paused: bool, t_pause: float, guess: str) -> dict[str, Any]:
     same = trial.paused == paused and trial.guess == guess and abs((trial.t_pause or 0) - t_pause) < 1e-9
     if not same:
         raise ServiceError("conflict", "this trial is already answered with a different answer; answers cannot change")

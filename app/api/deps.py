@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import secrets
-from collections.abc import AsyncIterator
-from typing import Annotated
+from collections.abc import AsyncIterator, Callable
+from typing import Annotated, TypeVar
 
 from fastapi import Depends, HTTPException, Request
+from sqlalchemy import Connection
 from sqlmodel import Session
+from starlette.concurrency import run_in_threadpool
+
+T = TypeVar("T")
 
 
 async def get_db(request: Request) -> AsyncIterator[Session]:
@@ -67,16 +71,29 @@ def releases_db(endpoint):
     return wrapper
 
 
-async def in_thread(db: Session, work):
-    """Run ``work()`` (blocking database calls) in the thread pool and close the session there,
-    as soon as it has its answer: an async endpoint that does this costs one thread hop, where a
-    sync endpoint costs two (FastAPI validates a sync endpoint's response in the pool as well)."""
-    from starlette.concurrency import run_in_threadpool
+async def on_session(request: Request, work: Callable[[Session], T]) -> T:
+    """The participant endpoints' path: run ``work(session)`` in the thread pool with a session
+    of its own, closed there as soon as it has its answer (one thread hop; no dependency with
+    clean-up, whose exit stack costs more than the work of a small request). The session does
+    not expire what it committed, so building the answer after a commit reads nothing again."""
+    engine = request.app.state.engine
 
-    def run():
-        try:
-            return work()
-        finally:
-            db.close()
+    def run() -> T:
+        with Session(engine, expire_on_commit=False) as session:
+            return work(session)
+
+    return await run_in_threadpool(run)
+
+
+async def on_connection(request: Request, work: Callable[[Connection], T]) -> T:
+    """The trial endpoints' path (four requests per answer): run ``work(conn)`` in the thread
+    pool on a pooled AUTOCOMMIT connection, handed back as soon as it has its answer. No ORM
+    session and no dependency with clean-up: one thread hop per request, and on PostgreSQL one
+    round trip per statement (each of study.trials' writes is one atomic UPDATE)."""
+    engine = request.app.state.autocommit_engine
+
+    def run() -> T:
+        with engine.connect() as conn:
+            return work(conn)
 
     return await run_in_threadpool(run)

@@ -125,6 +125,9 @@ def create_app(settings: Settings | None = None, engine: Engine | None = None) -
     app.state.settings = settings
     app.state.engine = engine or make_engine(settings.resolved_database_url(), settings.database_schema,
                                              settings.data_dir, sqlite_synchronous=settings.sqlite_synchronous)
+    # The trial endpoints' statements each commit on their own (study.trials): the same pool,
+    # with its connections in AUTOCOMMIT while they are checked out for those.
+    app.state.autocommit_engine = app.state.engine.execution_options(isolation_level="AUTOCOMMIT")
     app.state.session_limiter = _session_limiter(settings.session_rate_limit)
     secure_clips(settings.clips_dir)
 

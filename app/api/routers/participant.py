@@ -5,12 +5,13 @@ from __future__ import annotations
 import math
 import os
 import time
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Path, Request
+from sqlmodel import Session
 from starlette.responses import FileResponse
 
-from app.api.deps import DB, in_thread, releases_db, require_researcher
+from app.api.deps import on_connection, on_session, require_researcher
 from app.api.schemas import (
     AnswerRequest,
     AnswerResult,
@@ -25,7 +26,6 @@ from app.api.schemas import (
     error_responses,
 )
 from study import service, trials
-from study.models import Clip, Study
 from study.service import ServiceError
 
 # Every endpoint here may answer 404 (unknown id), 409 (wrong stage), 413 and 422.
@@ -39,9 +39,8 @@ VIDEO_RESPONSES = {200: {"content": VIDEO_TYPES, "description": "the clip"},
 
 
 @router.get("/studies/{slug}", response_model=StudyInfo)
-@releases_db
-def study_info(slug: Slug, db: DB):
-    return service.definition_of(service.get_study(db, slug)).public()
+async def study_info(slug: Slug, request: Request):
+    return await on_session(request, lambda db: service.definition_of(service.get_study(db, slug)).public())
 
 
 def _limit_new_sessions(request: Request) -> None:
@@ -72,76 +71,80 @@ def _simulated(request: Request) -> bool:
 
 
 @router.post("/studies/{slug}/sessions", response_model=SessionState, responses=error_responses(401, 403, 429))
-@releases_db
-def start_session(slug: Slug, body: SessionRequest, db: DB, request: Request):
+async def start_session(slug: Slug, body: SessionRequest, request: Request):
     """Start or resume: by the participant id the page stored, or a Prolific participant by
     their own SESSION_ID (anyone else with their PROLIFIC_PID: 409). A new session with the
     header ``X-Legible-Simulated: 1`` and the researcher token is a model participant's."""
     simulated = _simulated(request)
-    participant = service.start_session(
-        db, slug, participant_id=body.participant_id, prolific_pid=body.PROLIFIC_PID,
-        prolific_study_id=body.STUDY_ID, prolific_session_id=body.SESSION_ID,
-        user_agent=request.headers.get("user-agent", ""),
-        before_create=None if simulated else (lambda: _limit_new_sessions(request)), simulated=simulated)
-    return service.state(db, participant)
+
+    def work(db: Session) -> dict[str, Any]:
+        participant = service.start_session(
+            db, slug, participant_id=body.participant_id, prolific_pid=body.PROLIFIC_PID,
+            prolific_study_id=body.STUDY_ID, prolific_session_id=body.SESSION_ID,
+            user_agent=request.headers.get("user-agent", ""),
+            before_create=None if simulated else (lambda: _limit_new_sessions(request)), simulated=simulated)
+        return service.state(db, participant)
+
+    return await on_session(request, work)
 
 
 @router.get("/sessions/{participant_id}", response_model=SessionState)
-@releases_db
-def session_state(participant_id: OpaqueId, db: DB):
-    participant = service.get_participant(db, participant_id)
-    return service.state(db, participant)
+async def session_state(participant_id: OpaqueId, request: Request):
+    return await on_session(request, lambda db: service.state(db, service.get_participant(db, participant_id)))
 
 
 @router.post("/sessions/{participant_id}/consent", response_model=SessionState)
-@releases_db
-def give_consent(participant_id: OpaqueId, db: DB, request: Request):
+async def give_consent(participant_id: OpaqueId, request: Request):
     """Consent: the participant's sequence number (counterbalancing), order and trials are made now."""
-    participant = service.get_participant(db, participant_id)
-    study = db.get(Study, participant.study_id)
-    service.consent(db, participant, request.app.state.settings.color_bit(study.slug))
-    return service.state(db, participant)
+    color_bit = request.app.state.settings.color_bit
+
+    def work(db: Session) -> dict[str, Any]:
+        participant = service.get_participant(db, participant_id)
+        service.consent(db, participant, color_bit(service.study_of(db, participant).slug))
+        return service.state(db, participant)
+
+    return await on_session(request, work)
 
 
 # The trial endpoints are the hot path (four requests per answer): each runs its database work
-# in one thread-pool hop (see deps.in_thread) and is serialised on the event loop.
+# in one thread-pool hop on a plain connection (see deps.on_connection).
 @router.get("/sessions/{participant_id}/trial", response_model=TrialInfo)
-async def current_trial(participant_id: OpaqueId, db: DB):
-    return await in_thread(db, lambda: trials.current_trial(db, service.get_participant(db, participant_id)))
+async def current_trial(participant_id: OpaqueId, request: Request):
+    return await on_connection(request, lambda conn: trials.current_trial(conn, participant_id))
 
 
 @router.post("/sessions/{participant_id}/trials/{trial_id}/play", response_model=PlayResult)
-async def play(participant_id: OpaqueId, trial_id: OpaqueId, db: DB):
+async def play(participant_id: OpaqueId, trial_id: OpaqueId, request: Request):
     """Playback starts now (the page plays the video once this is stored); a second call is a second viewing."""
-    return await in_thread(db, lambda: trials.play(db, participant_id, trial_id))
+    return await on_connection(request, lambda conn: trials.play(conn, participant_id, trial_id))
 
 
 @router.post("/sessions/{participant_id}/trials/{trial_id}/pause", response_model=PauseResult)
-async def pause(participant_id: OpaqueId, trial_id: OpaqueId, body: PauseRequest, db: DB):
+async def pause(participant_id: OpaqueId, trial_id: OpaqueId, body: PauseRequest, request: Request):
     """The pause, at the video's media time: final, and stored before the answer."""
-    return await in_thread(db, lambda: trials.pause(db, participant_id, trial_id, body.t_pause))
+    return await on_connection(request, lambda conn: trials.pause(conn, participant_id, trial_id, body.t_pause))
 
 
 @router.post("/sessions/{participant_id}/trials/{trial_id}/answer", response_model=AnswerResult)
-async def answer(participant_id: OpaqueId, trial_id: OpaqueId, body: AnswerRequest, db: DB):
-    return await in_thread(db, lambda: trials.answer(db, participant_id, trial_id, body.paused, body.t_pause,
-                                                     body.guess, body.reaction_time_ms))
+async def answer(participant_id: OpaqueId, trial_id: OpaqueId, body: AnswerRequest, request: Request):
+    return await on_connection(request, lambda conn: trials.answer(conn, participant_id, trial_id, body.paused,
+                                                                   body.t_pause, body.guess, body.reaction_time_ms))
 
 
 @router.post("/sessions/{participant_id}/questionnaire", response_model=SessionState)
-@releases_db
-def questionnaire(participant_id: OpaqueId, body: QuestionnaireRequest, db: DB):
-    participant = service.get_participant(db, participant_id)
-    service.submit_questionnaire(db, participant, body.answers)
-    return service.state(db, participant)
+async def questionnaire(participant_id: OpaqueId, body: QuestionnaireRequest, request: Request):
+    def work(db: Session) -> dict[str, Any]:
+        participant = service.get_participant(db, participant_id)
+        service.submit_questionnaire(db, participant, body.answers)
+        return service.state(db, participant)
+
+    return await on_session(request, work)
 
 
 @router.post("/sessions/{participant_id}/complete", response_model=SessionState)
-@releases_db
-def complete(participant_id: OpaqueId, db: DB):
+async def complete(participant_id: OpaqueId, request: Request):
     """Commits the completion; only then does the page redirect to the completion URL."""
-    participant = service.get_participant(db, participant_id)
-    return service.complete(db, participant)
+    return await on_session(request, lambda db: service.complete(db, service.get_participant(db, participant_id)))
 
 
 class NeutralFileResponse(FileResponse):
@@ -161,18 +164,14 @@ def _video(request: Request, filename: str, media_type: str) -> NeutralFileRespo
 
 @router.get("/sessions/{participant_id}/trials/{trial_id}/video", response_class=NeutralFileResponse,
             responses=VIDEO_RESPONSES)
-@releases_db
-def trial_video(participant_id: OpaqueId, trial_id: OpaqueId, db: DB, request: Request):
+async def trial_video(participant_id: OpaqueId, trial_id: OpaqueId, request: Request):
     """The trial's clip in this participant's colour version."""
-    clip, shown = trials.trial_video(db, participant_id, trial_id)
-    return _video(request, shown.filename, clip.media_type)
+    clip = await on_connection(request, lambda conn: trials.trial_video(conn, participant_id, trial_id))
+    return _video(request, clip.file.filename, clip.media_type)
 
 
 @router.get("/clips/{clip_id}", response_class=NeutralFileResponse, responses=VIDEO_RESPONSES)
-@releases_db
-def clip_video(clip_id: OpaqueId, db: DB, request: Request):
+async def clip_video(clip_id: OpaqueId, request: Request):
     """A clip by its opaque id."""
-    clip = db.get(Clip, clip_id)
-    if clip is None:
-        raise HTTPException(404, "unknown clip id")
-    return _video(request, trials.clip_file(clip).filename, clip.media_type)
+    clip = await on_connection(request, lambda conn: trials.clip_facts(conn, clip_id))
+    return _video(request, clip.file.filename, clip.media_type)
