@@ -6,10 +6,14 @@ PostgreSQL database. Columns added since a database was created are added on sta
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 from sqlalchemy import event, inspect, text
 from sqlalchemy.engine import Engine, make_url
+from sqlalchemy.engine.interfaces import DBAPIConnection
+from sqlalchemy.exc import DisconnectionError
+from sqlalchemy.pool import ConnectionPoolEntry, PoolProxiedConnection
 from sqlmodel import SQLModel, create_engine
 
 from robot.paths import runtime_dir
@@ -66,28 +70,40 @@ def describe_url(url: str) -> str:
 
 
 SQLITE_SYNCHRONOUS = ("FULL", "NORMAL")
+# Each process's pool: up to the thread pool's 40 connections in use, 10 kept when idle (two
+# engines per server process, so two workers stay well under PostgreSQL's 100 connections).
+POOL_SIZE, POOL_OVERFLOW = 10, 30
+# A pooled PostgreSQL connection idle longer than this is pinged before use (a server restart
+# closes it); a busy one is not, as a ping per checkout is a round trip per request.
+PING_AFTER_IDLE_S = 10.0
 
 
 def make_engine(url: str | None = None, schema: str | None = None, data_dir: str | Path = DEFAULT_DATA_DIR,
-                create: bool = True, sqlite_synchronous: str = "FULL") -> Engine:
+                create: bool = True, sqlite_synchronous: str = "FULL", autocommit: bool = False) -> Engine:
     """``sqlite_synchronous``: FULL (default) puts every acknowledged commit on disk before the
     answer, even across a power cut, at one fsync per commit (about 6 ms on this machine's disk,
     and SQLite has one writer at a time); NORMAL (WAL mode) keeps every acknowledged commit
     across a crash or SIGKILL of the server but may lose the last ones to a power cut or an
-    operating-system crash, and commits without waiting for the disk."""
+    operating-system crash, and commits without waiting for the disk.
+
+    ``autocommit``: every connection of the engine in AUTOCOMMIT from its first use (each
+    statement its own transaction: no BEGIN or COMMIT round trips), for code whose writes are
+    single atomic statements (study.trials). Set per engine, not per checkout: switching a
+    pooled psycopg2 connection back and forth costs a round trip each way."""
     sqlite_synchronous = sqlite_synchronous.upper()
     if sqlite_synchronous not in SQLITE_SYNCHRONOUS:
         raise ValueError(f"sqlite_synchronous must be one of {', '.join(SQLITE_SYNCHRONOUS)}")
     url = url or default_database_url(data_dir)
     parsed = make_url(url)
+    isolation = {"isolation_level": "AUTOCOMMIT"} if autocommit else {}
     if parsed.get_backend_name() == "sqlite":
         if parsed.database and parsed.database != ":memory:":
             _private_file(Path(parsed.database))
         engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": SQLITE_BUSY_TIMEOUT_S},
-                               pool_size=20, max_overflow=40)
+                               pool_size=POOL_SIZE, max_overflow=POOL_OVERFLOW, **isolation)
 
         @event.listens_for(engine, "connect")
-        def _pragmas(dbapi_conn, _record) -> None:  # noqa: ANN001
+        def _pragmas(dbapi_conn: DBAPIConnection, _record: ConnectionPoolEntry) -> None:
             cur = dbapi_conn.cursor()
             cur.execute("PRAGMA journal_mode=WAL")
             cur.execute(f"PRAGMA synchronous={sqlite_synchronous}")
@@ -96,7 +112,9 @@ def make_engine(url: str | None = None, schema: str | None = None, data_dir: str
             cur.close()
     else:
         connect_args = {"options": f"-csearch_path={schema}"} if schema else {}
-        engine = create_engine(url, connect_args=connect_args, pool_size=20, max_overflow=40, pool_pre_ping=True)
+        engine = create_engine(url, connect_args=connect_args, pool_size=POOL_SIZE, max_overflow=POOL_OVERFLOW,
+                               **isolation)
+        _ping_when_idle(engine)
         if schema and create:
             with engine.begin() as conn:
                 conn.execute(text(f'CREATE SCHEMA IF NOT EXISTS "{schema}"'))
@@ -104,3 +122,25 @@ def make_engine(url: str | None = None, schema: str | None = None, data_dir: str
         SQLModel.metadata.create_all(engine)
         _add_missing_columns(engine)
     return engine
+
+
+def _ping_when_idle(engine: Engine) -> None:
+    """Pessimistic disconnect handling for connections that sat idle (SQLAlchemy's pattern of
+    raising DisconnectionError at checkout: the pool drops the connection and opens another).
+    ``pool_pre_ping`` would ping at every checkout, one extra round trip per request."""
+
+    @event.listens_for(engine, "checkin")
+    def _idle_from(_dbapi_conn: DBAPIConnection, record: ConnectionPoolEntry) -> None:
+        record.info["idle_since"] = time.monotonic()
+
+    @event.listens_for(engine, "checkout")
+    def _alive(dbapi_conn: DBAPIConnection, record: ConnectionPoolEntry, _proxy: PoolProxiedConnection) -> None:
+        since = record.info.get("idle_since")
+        if since is None or time.monotonic() - since < PING_AFTER_IDLE_S:
+            return
+        try:
+            cur = dbapi_conn.cursor()
+            cur.execute("SELECT 1")
+            cur.close()
+        except Exception as err:  # any failure of the ping means this connection is gone
+            raise DisconnectionError(f"pooled connection is gone: {err}") from err

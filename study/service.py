@@ -154,7 +154,7 @@ def _resume_prolific(found: Participant, participant_id: str | None, prolific_se
     raise ServiceError("conflict", TAKEN_PART)
 
 
-def start_session(session: Session, slug: str, participant_id: str | None = None, prolific_pid: str | None = None,
+def start_session(session: Session, study: Study, participant_id: str | None = None, prolific_pid: str | None = None,
                   prolific_study_id: str | None = None, prolific_session_id: str | None = None,
                   user_agent: str = "", before_create: Callable[[], None] | None = None,
                   simulated: bool = False) -> Participant:
@@ -162,7 +162,6 @@ def start_session(session: Session, slug: str, participant_id: str | None = None
     session), else created. ``before_create`` runs only when a new participant is about to be
     created (the rate limit). The presentation order and the trials come at consent.
     ``simulated`` marks a new participant as a model participant (the caller checks the token)."""
-    study = get_study(session, slug)
     if participant_id:
         participant = session.get(Participant, participant_id)
         if participant is not None and participant.study_id == study.id and (
@@ -209,8 +208,10 @@ def _counts(session: Session, participant: Participant) -> tuple[int, int]:
     return int(total), int(answered)
 
 
-def state(session: Session, participant: Participant) -> dict[str, Any]:
-    study = study_of(session, participant)
+def state(session: Session, participant: Participant, study: Study | None = None) -> dict[str, Any]:
+    """Where the participant stands. ``study``: theirs, if the caller has it at hand (a session
+    keeps an object only while something refers to it, so looking it up again may query)."""
+    study = study or study_of(session, participant)
     definition = definition_of(study)
     if participant.consented_at is None:
         # No trials yet (they come with the sequence number at consent): say how many there will be.
@@ -244,7 +245,7 @@ _SET_ORDER = (update(PARTICIPANT).where(PARTICIPANT.c.id == bindparam("pid"))
 _NEW_TRIAL = insert(TRIAL)
 
 
-def consent(session: Session, participant: Participant, color_bit: int = 0) -> None:
+def consent(session: Session, participant: Participant, color_bit: int = 0, study: Study | None = None) -> None:
     """Record consent and only now give the participant a sequence number (so abandoned landing
     pages take none), the presentation order it implies, a colour version and the trials - all
     in one transaction. The number comes from the study's counter by ``UPDATE ... RETURNING``:
@@ -252,7 +253,7 @@ def consent(session: Session, participant: Participant, color_bit: int = 0) -> N
     so numbers are distinct and, as a failed transaction gives its number back, contiguous."""
     if participant.consented_at is not None:
         return
-    study = study_of(session, participant)
+    study = study or study_of(session, participant)
     definition = definition_of(study)
     all_clips = presentable_clips(session, study)
     # Refuse before writing if there is nothing to show.
@@ -287,8 +288,9 @@ def consent(session: Session, participant: Participant, color_bit: int = 0) -> N
         set_committed_value(participant, name, value)
 
 
-def submit_questionnaire(session: Session, participant: Participant, answers: dict[str, str]) -> None:
-    definition = definition_of(study_of(session, participant))
+def submit_questionnaire(session: Session, participant: Participant, answers: dict[str, str],
+                         study: Study | None = None) -> None:
+    definition = definition_of(study or study_of(session, participant))
     questions = {q.id: q for q in definition.questionnaire}
     if not questions:
         raise ServiceError("conflict", "this study has no questionnaire")
@@ -315,10 +317,11 @@ def _completion(definition: StudyDefinition, participant: Participant) -> dict[s
     return {"completion_code": participant.completion_code, "redirect_url": url, "end_text": definition.end_text}
 
 
-def complete(session: Session, participant: Participant) -> dict[str, Any]:
+def complete(session: Session, participant: Participant, study: Study | None = None) -> dict[str, Any]:
     """Mark the session complete once every trial is stored; returns the completion code and
     the redirect URL. Called again, it returns the same."""
-    current = state(session, participant)
+    study = study or study_of(session, participant)
+    current = state(session, participant, study)
     if current["stage"] == "done":
         return current
     if current["stage"] != "complete":
@@ -326,4 +329,4 @@ def complete(session: Session, participant: Participant) -> dict[str, Any]:
     participant.completed_at = utcnow()
     session.add(participant)
     session.commit()
-    return {**current, "stage": "done", **_completion(definition_of(study_of(session, participant)), participant)}
+    return {**current, "stage": "done", **_completion(definition_of(study), participant)}

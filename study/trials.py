@@ -53,8 +53,7 @@ def clip_file(clip: Clip) -> ClipFile:
 
 @dataclass(frozen=True)
 class ClipFacts:
-    """What a trial request needs of its clip; clips never change once built, so each process
-    keeps these instead of reading the clip row on every request."""
+    """What a trial request needs of its clip, read with the trial in the same query."""
 
     duration: float
     media_type: str
@@ -62,23 +61,12 @@ class ClipFacts:
     file: ClipFile
 
 
-_CLIP_FACTS: dict[str, ClipFacts] = {}
-_CLIP_ROW = select(CLIP.c.duration, CLIP.c.media_type, CLIP.c.filename, CLIP.c.goal_color,
-                   CLIP.c.distraction_color).where(CLIP.c.id == bindparam("cid"))
+_CLIP_COLUMNS = (CLIP.c.duration, CLIP.c.media_type, CLIP.c.filename, CLIP.c.goal_color, CLIP.c.distraction_color)
 
 
-def clip_facts(conn: Connection, clip_id: str) -> ClipFacts:
-    facts = _CLIP_FACTS.get(clip_id)
-    if facts is None:
-        row = conn.execute(_CLIP_ROW, {"cid": clip_id}).first()
-        if row is None:
-            raise ServiceError("not_found", "unknown clip id")
-        facts = ClipFacts(float(row.duration), row.media_type, tuple(choices_of(row.goal_color, row.distraction_color)),
-                          ClipFile(row.filename, row.goal_color, row.distraction_color))
-        if len(_CLIP_FACTS) > 100_000:
-            _CLIP_FACTS.clear()
-        _CLIP_FACTS[clip_id] = facts
-    return facts
+def _clip_facts(row: Row[Any]) -> ClipFacts:
+    return ClipFacts(float(row.duration), row.media_type, tuple(choices_of(row.goal_color, row.distraction_color)),
+                     ClipFile(row.filename, row.goal_color, row.distraction_color))
 
 
 # Every statement is built once, here, with bound parameters: SQLAlchemy compiles each once
@@ -86,18 +74,23 @@ def clip_facts(conn: Connection, clip_id: str) -> ClipFacts:
 _TRIAL_COLUMNS = (TRIAL.c.id, TRIAL.c.participant_id, TRIAL.c.position, TRIAL.c.clip_id, TRIAL.c.paused,
                   TRIAL.c.t_pause, TRIAL.c.t_pause_reported, TRIAL.c.play_started_at, TRIAL.c.paused_at,
                   TRIAL.c.answered_at, TRIAL.c.implausible_timing, TRIAL.c.guess)
-_OPEN = (select(*_TRIAL_COLUMNS, PARTICIPANT.c.consented_at, PARTICIPANT.c.completed_at)
-         .select_from(TRIAL.join(PARTICIPANT, PARTICIPANT.c.id == TRIAL.c.participant_id))
+_OPEN = (select(*_TRIAL_COLUMNS, PARTICIPANT.c.consented_at, PARTICIPANT.c.completed_at, *_CLIP_COLUMNS)
+         .select_from(TRIAL.join(PARTICIPANT, PARTICIPANT.c.id == TRIAL.c.participant_id)
+                      .join(CLIP, CLIP.c.id == TRIAL.c.clip_id))
          .where(TRIAL.c.id == bindparam("tid"), TRIAL.c.participant_id == bindparam("b_pid")))
 _RELOAD = select(*_TRIAL_COLUMNS).where(TRIAL.c.id == bindparam("tid"))
 _PARTICIPANT_EXISTS = select(PARTICIPANT.c.id).where(PARTICIPANT.c.id == bindparam("pid"))
-# The participant and all their trials, in order, in one query (no trials before consent).
-_SESSION_TRIALS = (select(PARTICIPANT.c.consented_at, TRIAL.c.id, TRIAL.c.position, TRIAL.c.role, TRIAL.c.clip_id,
-                          TRIAL.c.answered_at, TRIAL.c.paused_at, TRIAL.c.t_pause_reported, TRIAL.c.plays)
-                   .select_from(PARTICIPANT.outerjoin(TRIAL, TRIAL.c.participant_id == PARTICIPANT.c.id))
+# The participant and all their trials with their clips, in order, in one query (no trials
+# before consent).
+_SESSION_TRIALS = (select(PARTICIPANT.c.consented_at, TRIAL.c.id, TRIAL.c.position, TRIAL.c.role,
+                          TRIAL.c.answered_at, TRIAL.c.paused_at, TRIAL.c.t_pause_reported, TRIAL.c.plays,
+                          *_CLIP_COLUMNS)
+                   .select_from(PARTICIPANT.outerjoin(TRIAL, TRIAL.c.participant_id == PARTICIPANT.c.id)
+                                .outerjoin(CLIP, CLIP.c.id == TRIAL.c.clip_id))
                    .where(PARTICIPANT.c.id == bindparam("pid")).order_by(TRIAL.c.position))
-_TRIAL_CLIP = (select(TRIAL.c.clip_id).where(TRIAL.c.id == bindparam("tid"),
-                                             TRIAL.c.participant_id == bindparam("pid")))
+_TRIAL_CLIP = (select(*_CLIP_COLUMNS).select_from(TRIAL.join(CLIP, CLIP.c.id == TRIAL.c.clip_id))
+               .where(TRIAL.c.id == bindparam("tid"), TRIAL.c.participant_id == bindparam("pid")))
+_CLIP_BY_ID = select(*_CLIP_COLUMNS).where(CLIP.c.id == bindparam("cid"))
 
 _EARLIER = TRIAL.alias("earlier")
 _TIME = TRIAL.c.paused_at.type
@@ -107,7 +100,15 @@ _FIRST_OPEN = ~exists().where(_EARLIER.c.participant_id == bindparam("b_pid"),
                               _EARLIER.c.position < bindparam("b_position"), _EARLIER.c.answered_at.is_(None))
 _STILL_OPEN = (TRIAL.c.id == bindparam("tid"), TRIAL.c.paused_at.is_(None), TRIAL.c.answered_at.is_(None),
                _FIRST_OPEN)
-_PLAY = (update(TRIAL).where(*_STILL_OPEN)
+# Play reads nothing first: everything ``_open`` would check is in its WHERE clause, correlated
+# with the row it updates, and only a refused play reads the trial to say why.
+_PLAY = (update(TRIAL).where(
+    TRIAL.c.id == bindparam("tid"), TRIAL.c.participant_id == bindparam("pid"), TRIAL.c.paused_at.is_(None),
+    TRIAL.c.answered_at.is_(None),
+    ~exists().where(_EARLIER.c.participant_id == TRIAL.c.participant_id, _EARLIER.c.position < TRIAL.c.position,
+                    _EARLIER.c.answered_at.is_(None)),
+    exists().where(PARTICIPANT.c.id == TRIAL.c.participant_id, PARTICIPANT.c.consented_at.is_not(None),
+                   PARTICIPANT.c.completed_at.is_(None)))
          .values(plays=TRIAL.c.plays + 1, play_started_at=bindparam("now", type_=_TIME),
                  served_at=func.coalesce(TRIAL.c.served_at, bindparam("now", type_=_TIME)))
          .returning(TRIAL.c.plays))
@@ -172,7 +173,7 @@ def current_trial(conn: Connection, participant_id: str) -> dict[str, Any]:
     study_trials = [r for r in rows if r.role != "practice"]
     for row in rows:
         if row.answered_at is None:
-            clip = clip_facts(conn, row.clip_id)
+            clip = _clip_facts(row)
             # Study trials are numbered 1..N among themselves; the practice clip is not counted.
             number = 0 if row.role == "practice" else 1 + sum(1 for r in study_trials if r.position < row.position)
             return {"trial_id": row.id, "position": number, "total": len(study_trials),
@@ -186,34 +187,37 @@ def current_trial(conn: Connection, participant_id: str) -> dict[str, Any]:
 
 def trial_video(conn: Connection, participant_id: str, trial_id: str) -> ClipFacts:
     """The clip of a participant's trial (consent gave them the rows of their colour assignment)."""
-    clip_id = conn.execute(_TRIAL_CLIP, {"tid": trial_id, "pid": participant_id}).scalar_one_or_none()
-    if clip_id is None:
+    row = conn.execute(_TRIAL_CLIP, {"tid": trial_id, "pid": participant_id}).first()
+    if row is None:
         raise ServiceError("not_found", "unknown trial id for this participant")
-    return clip_facts(conn, clip_id)
+    return _clip_facts(row)
+
+
+def clip_by_id(conn: Connection, clip_id: str) -> ClipFacts:
+    row = conn.execute(_CLIP_BY_ID, {"cid": clip_id}).first()
+    if row is None:
+        raise ServiceError("not_found", "unknown clip id")
+    return _clip_facts(row)
 
 
 def play(conn: Connection, participant_id: str, trial_id: str) -> dict[str, Any]:
     """Record that playback starts now (the page waits for this before it plays). Each call is
     one more viewing: a reload during playback makes it two. Refused after the pause."""
-    trial = _open(conn, participant_id, trial_id)
+    plays = conn.execute(_PLAY, {"tid": trial_id, "pid": participant_id, "now": utcnow()}).scalar_one_or_none()
+    conn.commit()
+    if plays is not None:
+        return {"trial_id": trial_id, "plays": plays}
+    trial = _open(conn, participant_id, trial_id)  # refused: say why
     if trial.answered_at is not None or trial.paused_at is not None:
         raise ServiceError("conflict", "this trial's video was already paused; the pause is final")
-    plays = conn.execute(_PLAY, {"tid": trial_id, "b_pid": trial.participant_id, "b_position": trial.position,
-                                 "now": utcnow()}).scalar_one_or_none()
-    conn.commit()
-    if plays is None:
-        trial = _reload(conn, trial_id)
-        if trial.paused_at is not None or trial.answered_at is not None:
-            raise ServiceError("conflict", "this trial's video was already paused; the pause is final")
-        raise _out_of_order(conn, trial)
-    return {"trial_id": trial_id, "plays": plays}
+    raise _out_of_order(conn, trial)
 
 
 def pause(conn: Connection, participant_id: str, trial_id: str, t_pause: float) -> dict[str, Any]:
     """Record the pause at media time ``t_pause``: final (the same pause again is accepted,
     another one refused), and stored before the participant names the object."""
     trial = _open(conn, participant_id, trial_id)
-    clip = clip_facts(conn, trial.clip_id)
+    clip = _clip_facts(trial)
     try:
         stored = scoring.validate_pause(t_pause, True, clip.duration)
     except scoring.PauseTimeError as err:
@@ -247,7 +251,7 @@ def answer(conn: Connection, participant_id: str, trial_id: str, paused: bool, t
     implausible unless playback started long enough before). A repeated identical submission
     returns the same result; a different answer to an answered trial is refused (conflict)."""
     trial = _open(conn, participant_id, trial_id)
-    clip = clip_facts(conn, trial.clip_id)
+    clip = _clip_facts(trial)
     if guess not in clip.choices:
         raise ServiceError("invalid", f"guess must be one of the clip's objects: {', '.join(clip.choices)}; got {guess!r}")
     if reaction_time_ms is not None and not (0 <= reaction_time_ms < 3.6e6):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import secrets
 from collections.abc import AsyncIterator, Callable
 from typing import Annotated, TypeVar
@@ -9,7 +10,6 @@ from typing import Annotated, TypeVar
 from fastapi import Depends, HTTPException, Request
 from sqlalchemy import Connection
 from sqlmodel import Session
-from starlette.concurrency import run_in_threadpool
 
 T = TypeVar("T")
 
@@ -82,7 +82,7 @@ async def on_session(request: Request, work: Callable[[Session], T]) -> T:
         with Session(engine, expire_on_commit=False) as session:
             return work(session)
 
-    return await run_in_threadpool(run)
+    return await asyncio.get_running_loop().run_in_executor(None, run)
 
 
 async def on_connection(request: Request, work: Callable[[Connection], T]) -> T:
@@ -96,4 +96,4 @@ async def on_connection(request: Request, work: Callable[[Connection], T]) -> T:
         with engine.connect() as conn:
             return work(conn)
 
-    return await run_in_threadpool(run)
+    return await asyncio.get_running_loop().run_in_executor(None, run)

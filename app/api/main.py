@@ -5,6 +5,8 @@
 from __future__ import annotations
 
 import os
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
 from pathlib import Path
 
 from fastapi import FastAPI, Request
@@ -116,18 +118,28 @@ def secure_clips(clips_dir: Path) -> None:
             os.chmod(path, 0o600)
 
 
+@asynccontextmanager
+async def _closes_autocommit_engine(app: FastAPI) -> AsyncIterator[None]:
+    """The app made its AUTOCOMMIT engine, so it closes that engine's connections when it stops
+    (the main engine may be the caller's, who disposes it)."""
+    yield
+    app.state.autocommit_engine.dispose()
+
+
 def create_app(settings: Settings | None = None, engine: Engine | None = None) -> FastAPI:
     settings = settings or Settings()
     settings.resolve_token()
     settings.resolve_color_secret()
     app = FastAPI(title="Legible xArm6 study", version="1", docs_url=None, redoc_url=None,
-                  openapi_url="/api/openapi.json")
+                  openapi_url="/api/openapi.json", lifespan=_closes_autocommit_engine)
     app.state.settings = settings
     app.state.engine = engine or make_engine(settings.resolved_database_url(), settings.database_schema,
                                              settings.data_dir, sqlite_synchronous=settings.sqlite_synchronous)
-    # The trial endpoints' statements each commit on their own (study.trials): the same pool,
-    # with its connections in AUTOCOMMIT while they are checked out for those.
-    app.state.autocommit_engine = app.state.engine.execution_options(isolation_level="AUTOCOMMIT")
+    # The trial endpoints' statements each commit on their own (study.trials): an engine whose
+    # connections are in AUTOCOMMIT for good (see make_engine).
+    app.state.autocommit_engine = make_engine(settings.resolved_database_url(), settings.database_schema,
+                                              settings.data_dir, create=False, autocommit=True,
+                                              sqlite_synchronous=settings.sqlite_synchronous)
     app.state.session_limiter = _session_limiter(settings.session_rate_limit)
     secure_clips(settings.clips_dir)
 

@@ -78,12 +78,13 @@ async def start_session(slug: Slug, body: SessionRequest, request: Request):
     simulated = _simulated(request)
 
     def work(db: Session) -> dict[str, Any]:
+        study = service.get_study(db, slug)
         participant = service.start_session(
-            db, slug, participant_id=body.participant_id, prolific_pid=body.PROLIFIC_PID,
+            db, study, participant_id=body.participant_id, prolific_pid=body.PROLIFIC_PID,
             prolific_study_id=body.STUDY_ID, prolific_session_id=body.SESSION_ID,
             user_agent=request.headers.get("user-agent", ""),
             before_create=None if simulated else (lambda: _limit_new_sessions(request)), simulated=simulated)
-        return service.state(db, participant)
+        return service.state(db, participant, study)
 
     return await on_session(request, work)
 
@@ -100,8 +101,9 @@ async def give_consent(participant_id: OpaqueId, request: Request):
 
     def work(db: Session) -> dict[str, Any]:
         participant = service.get_participant(db, participant_id)
-        service.consent(db, participant, color_bit(service.study_of(db, participant).slug))
-        return service.state(db, participant)
+        study = service.study_of(db, participant)
+        service.consent(db, participant, color_bit(study.slug), study)
+        return service.state(db, participant, study)
 
     return await on_session(request, work)
 
@@ -135,8 +137,9 @@ async def answer(participant_id: OpaqueId, trial_id: OpaqueId, body: AnswerReque
 async def questionnaire(participant_id: OpaqueId, body: QuestionnaireRequest, request: Request):
     def work(db: Session) -> dict[str, Any]:
         participant = service.get_participant(db, participant_id)
-        service.submit_questionnaire(db, participant, body.answers)
-        return service.state(db, participant)
+        study = service.study_of(db, participant)
+        service.submit_questionnaire(db, participant, body.answers, study)
+        return service.state(db, participant, study)
 
     return await on_session(request, work)
 
@@ -144,7 +147,11 @@ async def questionnaire(participant_id: OpaqueId, body: QuestionnaireRequest, re
 @router.post("/sessions/{participant_id}/complete", response_model=SessionState)
 async def complete(participant_id: OpaqueId, request: Request):
     """Commits the completion; only then does the page redirect to the completion URL."""
-    return await on_session(request, lambda db: service.complete(db, service.get_participant(db, participant_id)))
+    def work(db: Session) -> dict[str, Any]:
+        participant = service.get_participant(db, participant_id)
+        return service.complete(db, participant)
+
+    return await on_session(request, work)
 
 
 class NeutralFileResponse(FileResponse):
@@ -173,5 +180,5 @@ async def trial_video(participant_id: OpaqueId, trial_id: OpaqueId, request: Req
 @router.get("/clips/{clip_id}", response_class=NeutralFileResponse, responses=VIDEO_RESPONSES)
 async def clip_video(clip_id: OpaqueId, request: Request):
     """A clip by its opaque id."""
-    clip = await on_connection(request, lambda conn: trials.clip_facts(conn, clip_id))
+    clip = await on_connection(request, lambda conn: trials.clip_by_id(conn, clip_id))
     return _video(request, clip.file.filename, clip.media_type)
