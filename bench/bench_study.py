@@ -237,13 +237,40 @@ def start_study_server(data_dir: Path, port: int, url: str, schema: str, workers
     return proc
 
 
-def load(port: int, participants: int, interval: float, seconds: float, bare: bool, server_pid: int) -> dict:
+def process_cpu(pid: int) -> float:
+    try:
+        fields = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def backend_pids(application_name: str) -> list[int]:
+    """PostgreSQL's server processes for the study server's connections (named by application_name)."""
+    import sqlalchemy
+
+    engine = sqlalchemy.create_engine(POSTGRES_URL)
+    with engine.connect() as conn:
+        pids = conn.execute(sqlalchemy.text("SELECT pid FROM pg_stat_activity WHERE application_name = :name"),
+                            {"name": application_name}).scalars().all()
+    engine.dispose()
+    return list(pids)
+
+
+def load(port: int, participants: int, interval: float, seconds: float, bare: bool, server_pid: int,
+         application_name: str = "") -> dict:
     shares = [list(range(k, participants, CLIENT_PROCESSES)) for k in range(CLIENT_PROCESSES)]
+    backends0 = {pid: process_cpu(pid) for pid in backend_pids(application_name)} if application_name else {}
     cpu0, t0 = tree_cpu(server_pid), time.perf_counter()
     with multiprocessing.get_context("spawn").Pool(CLIENT_PROCESSES) as pool:
         records = pool.map(client_process, [(port, s, interval, seconds, bare) for s in shares if s])
     wall = time.perf_counter() - t0
+    # A backend opened during the run started at 0 s; one closed during it is not counted (the
+    # pools keep their connections, so these are few).
+    database_cpu = sum(process_cpu(pid) - backends0.get(pid, 0.0) for pid in backend_pids(application_name)) \
+        if application_name else 0.0
     out = {"wall": wall, "server_cpu": tree_cpu(server_pid) - cpu0, "client_cpu": sum(r["cpu"] for r in records),
+           "database_cpu": database_cpu,
            "answers": sum(r.get("answers", 0) for r in records), "errors": sum((r.get("errors", []) for r in records), [])}
     for kind in ("trial", "play", "pause", "answer"):
         out[kind] = np.asarray(sum((r.get(kind, []) for r in records), [])) * 1000
@@ -254,10 +281,13 @@ def load(port: int, participants: int, interval: float, seconds: float, bare: bo
 def report(name: str, r: dict, target: str = "") -> None:
     p = lambda a, q: float(np.percentile(a, q)) if len(a) else float("nan")  # noqa: E731
     per_answer = r["server_cpu"] / max(r["answers"], 1) * 1000
+    database = (f" + PostgreSQL {r['database_cpu'] / max(r['answers'], 1) * 1000:4.1f} ms"
+                if r.get("database_cpu") else "")
     print(f"{name:44s} answers={r['answers']:5d} answers/s={r['answers'] / r['wall']:6.1f} "
           f"p50={p(r['all'], 50):6.1f}ms p99={p(r['all'], 99):7.1f}ms (answer p99 {p(r['answer'], 99):6.1f}ms) "
-          f"server CPU={r['server_cpu']:5.1f}s ({per_answer:4.1f} ms/answer cycle) client CPU={r['client_cpu']:5.1f}s "
-          f"errors={len(r['errors'])} {target}", flush=True)
+          f"server CPU={r['server_cpu']:5.1f}s ({per_answer:4.1f} ms/answer cycle{database}) "
+          f"client CPU={r['client_cpu']:5.1f}s errors={len(r['errors'])} load={os.getloadavg()[0]:.1f} {target}",
+          flush=True)
     if r["errors"]:
         print("   first errors:", r["errors"][:3], flush=True)
 
@@ -288,6 +318,8 @@ def study_runs(label: str, participants: int, interval: float, paced_seconds: fl
         tmp = Path(tmp)
         for mode in ("paced", "saturation"):
             url, schema = (f"sqlite:///{tmp / mode / 'study.db'}", "") if backend == "sqlite" else (POSTGRES_URL, new_schema())
+            # The server's connections carry a name, so that their PostgreSQL processes' CPU is counted too.
+            application_name = f"bench-{schema}" if schema else ""
             (tmp / mode).mkdir()
             n_workers = workers if mode == "saturation" and backend == "postgresql" else 1
             try:
@@ -296,15 +328,16 @@ def study_runs(label: str, participants: int, interval: float, paced_seconds: fl
                 catalogue_without_videos(engine, fast_study(), tmp / mode / "clips", duration=4.0)
                 engine.dispose()
                 port = free_port()
-                proc = start_study_server(tmp / mode, port, url, schema, n_workers, extra_env)
+                served_url = f"{url}?application_name={application_name}" if application_name else url
+                proc = start_study_server(tmp / mode, port, served_url, schema, n_workers, extra_env)
                 try:
                     if mode == "paced":
-                        r = load(port, participants, interval, paced_seconds, False, proc.pid)
+                        r = load(port, participants, interval, paced_seconds, False, proc.pid, application_name)
                         ok = np.percentile(r["all"], 99) <= P99_TARGET_MS
                         report(f"{label}, paced, 1 worker", r,
                                f"target p99 <= {P99_TARGET_MS:.0f} ms: {'met' if ok else 'NOT met'}")
                     else:
-                        r = load(port, 64, 0.0, saturation_seconds, False, proc.pid)
+                        r = load(port, 64, 0.0, saturation_seconds, False, proc.pid, application_name)
                         rate = r["answers"] / r["wall"]
                         verdict = "met" if rate >= SATURATION_TARGET else "NOT met"
                         target = (f"target >= {SATURATION_TARGET:.0f} answers/s: {verdict}"

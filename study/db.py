@@ -9,7 +9,7 @@ import os
 import time
 from pathlib import Path
 
-from sqlalchemy import event, inspect, text
+from sqlalchemy import DefaultClause, event, inspect, text
 from sqlalchemy.engine import Engine, make_url
 from sqlalchemy.engine.interfaces import DBAPIConnection
 from sqlalchemy.exc import DisconnectionError
@@ -56,7 +56,8 @@ def _add_missing_columns(engine: Engine) -> None:
                 if column.name in present:
                     continue
                 kind = column.type.compile(dialect=engine.dialect)
-                default = column.server_default.arg if column.server_default is not None else None
+                # Our server defaults are all literal DefaultClauses ("0", ""), never computed ones.
+                default = column.server_default.arg if isinstance(column.server_default, DefaultClause) else None
                 clause = f" DEFAULT '{default}'" if default is not None else ""
                 conn.execute(text(f'ALTER TABLE {table.name} ADD COLUMN "{column.name}" {kind}{clause}'))
                 if (table.name, column.name) == ("study", "next_sequence"):

@@ -33,6 +33,10 @@ from study.service import ServiceError
 # How much shorter (s) than the media time the server's measured time may be: clock
 # granularity and the browser's media clock running a little ahead of the wall clock.
 PLAUSIBILITY_TOLERANCE_S = 0.25
+# A result row of any columns (SQLAlchemy's Row is generic in its column types); a trial's row
+# has the columns of _TRIAL_COLUMNS, with its participant's and its clip's where so selected.
+AnyRow = Row[*tuple[Any, ...]]
+TrialRow = AnyRow
 
 
 @dataclass(frozen=True)
@@ -64,7 +68,7 @@ class ClipFacts:
 _CLIP_COLUMNS = (CLIP.c.duration, CLIP.c.media_type, CLIP.c.filename, CLIP.c.goal_color, CLIP.c.distraction_color)
 
 
-def _clip_facts(row: Row[Any]) -> ClipFacts:
+def _clip_facts(row: AnyRow) -> ClipFacts:
     return ClipFacts(float(row.duration), row.media_type, tuple(choices_of(row.goal_color, row.distraction_color)),
                      ClipFile(row.filename, row.goal_color, row.distraction_color))
 
@@ -125,7 +129,6 @@ _EARLIER_OPEN = select(func.count()).select_from(TRIAL).where(
     TRIAL.c.participant_id == bindparam("pid"), TRIAL.c.position < bindparam("position"),
     TRIAL.c.answered_at.is_(None))
 
-TrialRow = Row[Any]
 
 
 def _open(conn: Connection, participant_id: str, trial_id: str) -> TrialRow:

@@ -82,7 +82,7 @@ async def on_session(request: Request, work: Callable[[Session], T]) -> T:
         with Session(engine, expire_on_commit=False) as session:
             return work(session)
 
-    return await asyncio.get_running_loop().run_in_executor(None, run)
+    return await asyncio.get_running_loop().run_in_executor(request.app.state.db_executor, run)
 
 
 async def on_connection(request: Request, work: Callable[[Connection], T]) -> T:
@@ -96,4 +96,4 @@ async def on_connection(request: Request, work: Callable[[Connection], T]) -> T:
         with engine.connect() as conn:
             return work(conn)
 
-    return await asyncio.get_running_loop().run_in_executor(None, run)
+    return await asyncio.get_running_loop().run_in_executor(request.app.state.db_executor, run)

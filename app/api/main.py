@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import AsyncIterator
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import asynccontextmanager
 from pathlib import Path
 
@@ -119,10 +120,11 @@ def secure_clips(clips_dir: Path) -> None:
 
 
 @asynccontextmanager
-async def _closes_autocommit_engine(app: FastAPI) -> AsyncIterator[None]:
-    """The app made its AUTOCOMMIT engine, so it closes that engine's connections when it stops
-    (the main engine may be the caller's, who disposes it)."""
+async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
+    """What the app made, it closes when it stops: its database threads and its AUTOCOMMIT
+    engine's connections (the main engine may be the caller's, who disposes it)."""
     yield
+    app.state.db_executor.shutdown(wait=True)
     app.state.autocommit_engine.dispose()
 
 
@@ -131,7 +133,7 @@ def create_app(settings: Settings | None = None, engine: Engine | None = None) -
     settings.resolve_token()
     settings.resolve_color_secret()
     app = FastAPI(title="Legible xArm6 study", version="1", docs_url=None, redoc_url=None,
-                  openapi_url="/api/openapi.json", lifespan=_closes_autocommit_engine)
+                  openapi_url="/api/openapi.json", lifespan=_lifespan)
     app.state.settings = settings
     app.state.engine = engine or make_engine(settings.resolved_database_url(), settings.database_schema,
                                              settings.data_dir, sqlite_synchronous=settings.sqlite_synchronous)
@@ -140,6 +142,10 @@ def create_app(settings: Settings | None = None, engine: Engine | None = None) -
     app.state.autocommit_engine = make_engine(settings.resolved_database_url(), settings.database_schema,
                                               settings.data_dir, create=False, autocommit=True,
                                               sqlite_synchronous=settings.sqlite_synchronous)
+    # The participant endpoints' database work runs here (deps.on_session, deps.on_connection):
+    # a few threads, as the work holds the GIL between its round trips and more threads only
+    # contend for it; the framework's larger pool stays for the researcher's endpoints.
+    app.state.db_executor = ThreadPoolExecutor(max_workers=settings.db_threads, thread_name_prefix="legible-db")
     app.state.session_limiter = _session_limiter(settings.session_rate_limit)
     secure_clips(settings.clips_dir)
 

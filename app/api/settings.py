@@ -58,6 +58,8 @@ class Settings(BaseSettings):
     # SQLite only: FULL (every answer on disk before it is acknowledged, even across a power
     # cut) or NORMAL (safe across a crash of the server, not of the machine; much faster commits).
     sqlite_synchronous: str = "FULL"
+    # Threads that run the participant endpoints' database work, per worker process.
+    db_threads: int = Field(default=8, ge=1, le=64)
     token_generated: bool = Field(default=False, exclude=True)
 
     @property
