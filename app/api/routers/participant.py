@@ -38,6 +38,32 @@ VIDEO_RESPONSES = {200: {"content": VIDEO_TYPES, "description": "the clip"},
                    206: {"content": VIDEO_TYPES, "description": "the requested byte range of the clip"}}
 
 
+# The trial endpoints are the hot path (four requests per answer): each runs its database work
+# in one thread-pool hop on a plain connection (see deps.on_connection). They come first: the
+# router tries its routes in order, and every route tried costs a match.
+@router.get("/sessions/{participant_id}/trial", response_model=TrialInfo)
+async def current_trial(participant_id: OpaqueId, request: Request):
+    return await on_connection(request, lambda conn: trials.current_trial(conn, participant_id))
+
+
+@router.post("/sessions/{participant_id}/trials/{trial_id}/play", response_model=PlayResult)
+async def play(participant_id: OpaqueId, trial_id: OpaqueId, request: Request):
+    """Playback starts now (the page plays the video once this is stored); a second call is a second viewing."""
+    return await on_connection(request, lambda conn: trials.play(conn, participant_id, trial_id))
+
+
+@router.post("/sessions/{participant_id}/trials/{trial_id}/pause", response_model=PauseResult)
+async def pause(participant_id: OpaqueId, trial_id: OpaqueId, body: PauseRequest, request: Request):
+    """The pause, at the video's media time: final, and stored before the answer."""
+    return await on_connection(request, lambda conn: trials.pause(conn, participant_id, trial_id, body.t_pause))
+
+
+@router.post("/sessions/{participant_id}/trials/{trial_id}/answer", response_model=AnswerResult)
+async def answer(participant_id: OpaqueId, trial_id: OpaqueId, body: AnswerRequest, request: Request):
+    return await on_connection(request, lambda conn: trials.answer(conn, participant_id, trial_id, body.paused,
+                                                                   body.t_pause, body.guess, body.reaction_time_ms))
+
+
 @router.get("/studies/{slug}", response_model=StudyInfo)
 async def study_info(slug: Slug, request: Request):
     return await on_session(request, lambda db: service.definition_of(service.get_study(db, slug)).public())
@@ -106,31 +132,6 @@ async def give_consent(participant_id: OpaqueId, request: Request):
         return service.state(db, participant, study)
 
     return await on_session(request, work)
-
-
-# The trial endpoints are the hot path (four requests per answer): each runs its database work
-# in one thread-pool hop on a plain connection (see deps.on_connection).
-@router.get("/sessions/{participant_id}/trial", response_model=TrialInfo)
-async def current_trial(participant_id: OpaqueId, request: Request):
-    return await on_connection(request, lambda conn: trials.current_trial(conn, participant_id))
-
-
-@router.post("/sessions/{participant_id}/trials/{trial_id}/play", response_model=PlayResult)
-async def play(participant_id: OpaqueId, trial_id: OpaqueId, request: Request):
-    """Playback starts now (the page plays the video once this is stored); a second call is a second viewing."""
-    return await on_connection(request, lambda conn: trials.play(conn, participant_id, trial_id))
-
-
-@router.post("/sessions/{participant_id}/trials/{trial_id}/pause", response_model=PauseResult)
-async def pause(participant_id: OpaqueId, trial_id: OpaqueId, body: PauseRequest, request: Request):
-    """The pause, at the video's media time: final, and stored before the answer."""
-    return await on_connection(request, lambda conn: trials.pause(conn, participant_id, trial_id, body.t_pause))
-
-
-@router.post("/sessions/{participant_id}/trials/{trial_id}/answer", response_model=AnswerResult)
-async def answer(participant_id: OpaqueId, trial_id: OpaqueId, body: AnswerRequest, request: Request):
-    return await on_connection(request, lambda conn: trials.answer(conn, participant_id, trial_id, body.paused,
-                                                                   body.t_pause, body.guess, body.reaction_time_ms))
 
 
 @router.post("/sessions/{participant_id}/questionnaire", response_model=SessionState)
