@@ -180,8 +180,10 @@ def start_session(session: Session, study: Study, participant_id: str | None = N
     definition = definition_of(study)
     if definition.completion_code:
         participant.completion_code = definition.completion_code
-    session.add(participant)
     try:
+        # One INSERT of the new row's values (the object stays outside the session: nothing of
+        # it is ever flushed again); the unit of work would cost more than the request's SQL.
+        session.connection().execute(_NEW_PARTICIPANT, participant.model_dump())
         session.commit()
     except IntegrityError:
         # The same Prolific participant opened the study twice at once: the other request won.
@@ -190,7 +192,7 @@ def start_session(session: Session, study: Study, participant_id: str | None = N
         if found is None:
             raise
         return _resume_prolific(found, participant_id, prolific_session_id)
-    return participant  # every column has its value already (the session does not expire on commit)
+    return participant
 
 
 def _prolific_participant(session: Session, study: Study, prolific_pid: str) -> Participant | None:
@@ -198,6 +200,7 @@ def _prolific_participant(session: Session, study: Study, prolific_pid: str) -> 
                                                      col(Participant.prolific_pid) == prolific_pid)).first()
 
 
+_NEW_PARTICIPANT = insert(PARTICIPANT)
 _COUNTS = select(func.count(TRIAL.c.id), func.count(TRIAL.c.answered_at)).where(
     TRIAL.c.participant_id == bindparam("pid"))
 
@@ -303,13 +306,22 @@ def submit_questionnaire(session: Session, participant: Participant, answers: di
         if q.required and q.id not in answers:
             raise ServiceError("invalid", f"question {q.id!r} is required")
     text = json.dumps(answers, sort_keys=True)
-    if participant.questionnaire_json is not None:
-        if participant.questionnaire_json != text:
-            raise ServiceError("conflict", "the questionnaire is already answered differently")
-        return
-    participant.questionnaire_json = text
-    session.add(participant)
-    session.commit()
+    if participant.questionnaire_json is None:
+        stored = session.connection().execute(_SET_QUESTIONNAIRE, {"pid": participant.id, "v": text}).rowcount
+        session.commit()
+        if stored:
+            set_committed_value(participant, "questionnaire_json", text)
+            return
+        session.refresh(participant)  # a concurrent request answered it first
+    if participant.questionnaire_json != text:
+        raise ServiceError("conflict", "the questionnaire is already answered differently")
+
+
+_SET_QUESTIONNAIRE = (update(PARTICIPANT).where(PARTICIPANT.c.id == bindparam("pid"),
+                                                PARTICIPANT.c.questionnaire_json.is_(None))
+                      .values(questionnaire_json=bindparam("v")))
+_SET_COMPLETED = (update(PARTICIPANT).where(PARTICIPANT.c.id == bindparam("pid"), PARTICIPANT.c.completed_at.is_(None))
+                  .values(completed_at=bindparam("now", type_=PARTICIPANT.c.completed_at.type)))
 
 
 def _completion(definition: StudyDefinition, participant: Participant) -> dict[str, Any]:
@@ -326,7 +338,10 @@ def complete(session: Session, participant: Participant, study: Study | None = N
         return current
     if current["stage"] != "complete":
         raise ServiceError("conflict", f"the session is not finished yet (stage: {current['stage']})")
-    participant.completed_at = utcnow()
-    session.add(participant)
+    now = utcnow()
+    if session.connection().execute(_SET_COMPLETED, {"pid": participant.id, "now": now}).rowcount:
+        set_committed_value(participant, "completed_at", now)
+    else:
+        session.refresh(participant)  # a concurrent request completed it first
     session.commit()
     return {**current, "stage": "done", **_completion(definition_of(study), participant)}

@@ -6,6 +6,7 @@ current trial writes nothing. The per-participant requests are bounded too."""
 
 from __future__ import annotations
 
+import json
 from contextlib import contextmanager
 
 import pytest
@@ -15,6 +16,7 @@ from sqlmodel import Session, select
 from study_helpers import catalogue_without_videos, fast_study, watched
 
 from app.api import create_app
+from app.api.trial_fast_path import TrialFastPath
 from study.models import Trial
 
 WRITES = ("INSERT", "UPDATE", "DELETE")
@@ -105,3 +107,59 @@ def test_refused_requests_still_say_why(client):
         later = s.exec(select(Trial).where(Trial.participant_id == pid, Trial.position == 2)).one()
     early = client.post(f"/api/sessions/{pid}/trials/{later.id}/play")
     assert early.status_code == 409 and "earlier trials first" in early.json()["detail"]
+
+
+def _script(client, engine) -> list[tuple[int, str, object]]:
+    """One participant's trial requests, the refused and malformed ones among them; every
+    answer as (status, content type, JSON with the participant's ids blanked)."""
+    pid = client.post("/api/studies/paper/sessions", json={}).json()["participant_id"]
+    out = []
+
+    def record(response):
+        text = response.text.replace(pid, "PID")
+        for trial_id in seen:
+            text = text.replace(trial_id, "TID")
+        out.append((response.status_code, response.headers["content-type"], json.loads(text)))
+
+    seen: list[str] = []
+    record(client.get(f"/api/sessions/{pid}/trial"))  # before consent: 409
+    client.post(f"/api/sessions/{pid}/consent")
+    with Session(engine) as s:
+        seen.extend(s.exec(select(Trial.id).where(Trial.participant_id == pid)))
+    trial = client.get(f"/api/sessions/{pid}/trial").json()
+    url = f"/api/sessions/{pid}/trials/{trial['trial_id']}"
+    record(client.get(f"/api/sessions/{pid}/trial"))
+    record(client.post(f"{url}/pause", json={"t_pause": 1.0}))  # no play yet: stored, flagged
+    record(client.post(f"{url}/play"))  # after the pause: 409
+    record(client.post(f"{url}/pause", json={"t_pause": 2.0}))  # another pause: 409
+    record(client.post(f"{url}/pause", json={"t_pause": "soon"}))  # 422 from the route
+    record(client.post(f"{url}/pause", content=b"{", headers={"content-type": "application/json"}))
+    record(client.post(f"{url}/answer", json={"paused": True, "guess": "purple"}))  # 422 (service)
+    record(client.post(f"{url}/answer", json={"paused": True, "guess": trial["choices"][0], "extra": 1}))
+    record(client.post(f"{url}/answer", json={"paused": True, "guess": trial["choices"][0]}))
+    record(client.post(f"{url}/answer", json={"paused": True, "guess": trial["choices"][0]}))  # repeated
+    record(client.get(f"/api/sessions/{pid}/trial"))
+    record(client.post(f"/api/sessions/{pid}/trials/{'x' * 65}/play"))  # longer than an id: 422
+    record(client.post(f"/api/sessions/{pid}/trials/unknown/play"))  # 404
+    record(client.get(f"/api/sessions/{'y' * 20}/trial"))  # 404
+    record(client.put(f"{url}/play"))  # 405
+    return out
+
+
+def test_the_trial_fast_path_answers_as_the_routes_do(api_settings_for):
+    """app.api.trial_fast_path answers the trial requests in front of FastAPI; the same app
+    without it (the routes alone) must give every request the same status, type and body."""
+    settings = api_settings_for("fast-path-token")
+    fast = create_app(settings)
+    catalogue_without_videos(fast.state.engine, fast_study(), settings.clips_dir, duration=4.0)
+    routes_only = create_app(settings)
+    assert any(m.cls is TrialFastPath for m in routes_only.user_middleware)
+    routes_only.user_middleware = [m for m in routes_only.user_middleware if m.cls is not TrialFastPath]
+    with TestClient(fast) as via_fast_path, TestClient(routes_only) as via_routes:
+        got = _script(via_fast_path, fast.state.engine)
+        expected = _script(via_routes, routes_only.state.engine)
+    fast.state.engine.dispose()
+    routes_only.state.engine.dispose()
+    assert [status for status, _, _ in got] == [409, 200, 200, 409, 409, 422, 422, 422, 422, 200, 200, 200, 422,
+                                                404, 404, 405]
+    assert got == expected

@@ -10,6 +10,7 @@ from typing import Annotated, TypeVar
 from fastapi import Depends, HTTPException, Request
 from sqlalchemy import Connection
 from sqlmodel import Session
+from starlette.datastructures import State
 
 T = TypeVar("T")
 
@@ -86,14 +87,18 @@ async def on_session(request: Request, work: Callable[[Session], T]) -> T:
 
 
 async def on_connection(request: Request, work: Callable[[Connection], T]) -> T:
-    """The trial endpoints' path (four requests per answer): run ``work(conn)`` in the thread
-    pool on a pooled AUTOCOMMIT connection, handed back as soon as it has its answer. No ORM
+    return await run_on_connection(request.app.state, work)
+
+
+async def run_on_connection(app_state: State, work: Callable[[Connection], T]) -> T:
+    """The trial requests' path (four per answer): run ``work(conn)`` on the app's database
+    threads on a pooled AUTOCOMMIT connection, handed back as soon as it has its answer. No ORM
     session and no dependency with clean-up: one thread hop per request, and on PostgreSQL one
     round trip per statement (each of study.trials' writes is one atomic UPDATE)."""
-    engine = request.app.state.autocommit_engine
+    engine = app_state.autocommit_engine
 
     def run() -> T:
         with engine.connect() as conn:
             return work(conn)
 
-    return await asyncio.get_running_loop().run_in_executor(request.app.state.db_executor, run)
+    return await asyncio.get_running_loop().run_in_executor(app_state.db_executor, run)

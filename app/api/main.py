@@ -19,13 +19,12 @@ from fastapi.staticfiles import StaticFiles
 from sqlalchemy.engine import Engine
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from app.api.errors import service_error_response
 from app.api.routers import pages, participant, researcher
 from app.api.settings import Settings
+from app.api.trial_fast_path import TrialFastPath
 from study.db import make_engine
 from study.service import ServiceError
-
-STATUS = {"not_found": 404, "conflict": 409, "invalid": 422, "forbidden": 403, "rate_limited": 429}
-RETRY_AFTER_S = "60"
 
 
 class BodyLimit:
@@ -151,12 +150,7 @@ def create_app(settings: Settings | None = None, engine: Engine | None = None) -
 
     @app.exception_handler(ServiceError)
     async def _service_error(_request: Request, err: ServiceError):
-        status = STATUS.get(err.kind, 400)
-        headers = {"Retry-After": str(err.retry_after or RETRY_AFTER_S)} if status == 429 else None
-        body = {"detail": err.message}
-        if status == 422:  # one shape for every 422: a value the request's rules refuse
-            body["errors"] = [{"loc": ["body"], "msg": err.message, "type": "value_error"}]
-        return JSONResponse(body, status_code=status, headers=headers)
+        return service_error_response(err)
 
     @app.exception_handler(RequestValidationError)
     async def _validation_error(_request: Request, err: RequestValidationError):
@@ -178,6 +172,7 @@ def create_app(settings: Settings | None = None, engine: Engine | None = None) -
     app.include_router(pages.router)
     app.mount("/static", StaticFiles(directory=settings.static_dir), name="static")
     _offline_docs(app)
+    app.add_middleware(TrialFastPath)  # inside BodyLimit: it sees bodies within the limit only
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
     return app
 
