@@ -6,10 +6,13 @@ PostgreSQL database. Columns added since a database was created are added on sta
 from __future__ import annotations
 
 import os
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
-from sqlalchemy import DefaultClause, event, inspect, text
+from sqlalchemy import Connection, DefaultClause, event, inspect, text
 from sqlalchemy.engine import Engine, make_url
 from sqlalchemy.engine.interfaces import DBAPIConnection
 from sqlalchemy.exc import DisconnectionError
@@ -145,3 +148,24 @@ def _ping_when_idle(engine: Engine) -> None:
             cur.close()
         except Exception as err:  # any failure of the ping means this connection is gone
             raise DisconnectionError(f"pooled connection is gone: {err}") from err
+
+
+_SQLITE_WRITERS: dict[str, threading.Lock] = {}
+_SQLITE_WRITERS_GUARD = threading.Lock()
+
+
+@contextmanager
+def one_writer(conn: Connection) -> Iterator[None]:
+    """Around a write transaction (its first write to its commit). SQLite lets one writer in at
+    a time, and a writer that finds the database locked sleeps in growing steps (1, 2, 5, ...
+    up to 100 ms) before it tries again: under load, those sleeps were most of an answer's
+    latency. So the writers of one process queue here instead, in order, and meet SQLite one
+    at a time (another process, such as the CLI, still meets its busy timeout). Both of a
+    server's engines on one database file share the queue. PostgreSQL: nothing to do."""
+    if conn.dialect.name != "sqlite":
+        yield
+        return
+    with _SQLITE_WRITERS_GUARD:
+        lock = _SQLITE_WRITERS.setdefault(conn.engine.url.database or "", threading.Lock())
+    with lock:
+        yield

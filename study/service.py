@@ -14,12 +14,13 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
 
-from sqlalchemy import bindparam, func, insert, select, update
+from sqlalchemy import Connection, bindparam, func, insert, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm.attributes import set_committed_value
 from sqlmodel import Session, col
 
 from study.catalogue import clips_in_assignment
+from study.db import one_writer
 from study.definition import StudyDefinition, study_from_dict
 from study.design import insert_attention, study_order
 from study.models import CLIP, PARTICIPANT, STUDY, TRIAL, Clip, Participant, Study, opaque_id, utcnow
@@ -183,8 +184,10 @@ def start_session(session: Session, study: Study, participant_id: str | None = N
     try:
         # One INSERT of the new row's values (the object stays outside the session: nothing of
         # it is ever flushed again); the unit of work would cost more than the request's SQL.
-        session.connection().execute(_NEW_PARTICIPANT, participant.model_dump())
-        session.commit()
+        conn = session.connection()
+        with one_writer(conn):
+            conn.execute(_NEW_PARTICIPANT, participant.model_dump())
+            session.commit()
     except IntegrityError:
         # The same Prolific participant opened the study twice at once: the other request won.
         session.rollback()
@@ -264,6 +267,12 @@ def consent(session: Session, participant: Participant, color_bit: int = 0, stud
     # The reads above hold no lock (READ COMMITTED on PostgreSQL; no transaction is open on
     # SQLite until the first write), so the first UPDATE below is where a consent queues.
     conn = session.connection()
+    with one_writer(conn):
+        _consent_writes(session, conn, participant, study, definition, all_clips, color_bit)
+
+
+def _consent_writes(session: Session, conn: Connection, participant: Participant, study: Study,
+                    definition: StudyDefinition, all_clips: list[Clip], color_bit: int) -> None:
     now = utcnow()
     if conn.execute(_CLAIM_CONSENT, {"pid": participant.id, "now": now}).rowcount == 0:
         session.rollback()  # a concurrent request consented for this participant
@@ -307,8 +316,10 @@ def submit_questionnaire(session: Session, participant: Participant, answers: di
             raise ServiceError("invalid", f"question {q.id!r} is required")
     text = json.dumps(answers, sort_keys=True)
     if participant.questionnaire_json is None:
-        stored = session.connection().execute(_SET_QUESTIONNAIRE, {"pid": participant.id, "v": text}).rowcount
-        session.commit()
+        conn = session.connection()
+        with one_writer(conn):
+            stored = conn.execute(_SET_QUESTIONNAIRE, {"pid": participant.id, "v": text}).rowcount
+            session.commit()
         if stored:
             set_committed_value(participant, "questionnaire_json", text)
             return
@@ -338,10 +349,12 @@ def complete(session: Session, participant: Participant, study: Study | None = N
         return current
     if current["stage"] != "complete":
         raise ServiceError("conflict", f"the session is not finished yet (stage: {current['stage']})")
-    now = utcnow()
-    if session.connection().execute(_SET_COMPLETED, {"pid": participant.id, "now": now}).rowcount:
+    now, conn = utcnow(), session.connection()
+    with one_writer(conn):
+        done = conn.execute(_SET_COMPLETED, {"pid": participant.id, "now": now}).rowcount
+        session.commit()
+    if done:
         set_committed_value(participant, "completed_at", now)
     else:
         session.refresh(participant)  # a concurrent request completed it first
-    session.commit()
     return {**current, "stage": "done", **_completion(definition_of(study), participant)}

@@ -27,6 +27,7 @@ from typing import Any
 from sqlalchemy import Connection, Row, bindparam, exists, func, select, update
 
 from study import scoring
+from study.db import one_writer
 from study.models import CLIP, PARTICIPANT, TRIAL, Clip, as_utc, choices_of, utcnow
 from study.service import ServiceError
 
@@ -206,8 +207,9 @@ def clip_by_id(conn: Connection, clip_id: str) -> ClipFacts:
 def play(conn: Connection, participant_id: str, trial_id: str) -> dict[str, Any]:
     """Record that playback starts now (the page waits for this before it plays). Each call is
     one more viewing: a reload during playback makes it two. Refused after the pause."""
-    plays = conn.execute(_PLAY, {"tid": trial_id, "pid": participant_id, "now": utcnow()}).scalar_one_or_none()
-    conn.commit()
+    with one_writer(conn):
+        plays = conn.execute(_PLAY, {"tid": trial_id, "pid": participant_id, "now": utcnow()}).scalar_one_or_none()
+        conn.commit()
     if plays is not None:
         return {"trial_id": trial_id, "plays": plays}
     trial = _open(conn, participant_id, trial_id)  # refused: say why
@@ -227,11 +229,12 @@ def pause(conn: Connection, participant_id: str, trial_id: str, t_pause: float) 
         raise ServiceError("invalid", str(err)) from None
     if trial.paused_at is not None or trial.answered_at is not None:
         return _same_pause(trial, t_pause)
-    now = utcnow()
-    done = conn.execute(_PAUSE, {"tid": trial_id, "b_pid": trial.participant_id, "b_position": trial.position,
-                                 "now": now, "v_t_pause": stored, "v_reported": t_pause,
-                                 "v_flagged": implausible(trial.play_started_at, now, stored)})
-    conn.commit()
+    with one_writer(conn):
+        now = utcnow()
+        done = conn.execute(_PAUSE, {"tid": trial_id, "b_pid": trial.participant_id, "b_position": trial.position,
+                                     "now": now, "v_t_pause": stored, "v_reported": t_pause,
+                                     "v_flagged": implausible(trial.play_started_at, now, stored)})
+        conn.commit()
     if done.rowcount == 0:  # a concurrent request recorded a pause first, or the order is wrong
         trial = _reload(conn, trial_id)
         if trial.paused_at is None and trial.answered_at is None:
@@ -277,14 +280,14 @@ def answer(conn: Connection, participant_id: str, trial_id: str, paused: bool, t
         flagged = implausible(trial.play_started_at, now, stored_pause)
         paused_at = now if paused else None
     correct = guess == clip.file.goal_color
-    result = conn.execute(_ANSWER, {
-        "tid": trial_id, "b_pid": trial.participant_id, "b_position": trial.position, "now": utcnow(),
-        "v_paused": paused, "v_t_pause": stored_pause,
-        "v_reported": trial.t_pause_reported if trial.paused_at is not None else t_pause,
-        "v_paused_at": paused_at, "v_flagged": flagged, "v_t_video": clip.duration, "v_guess": guess,
-        "v_correct": correct, "v_score": scoring.score(stored_pause, clip.duration, correct),
-        "v_reaction": reaction_time_ms})
-    conn.commit()
+    values = {"tid": trial_id, "b_pid": trial.participant_id, "b_position": trial.position, "v_paused": paused,
+              "v_t_pause": stored_pause, "v_reported": trial.t_pause_reported if trial.paused_at is not None else t_pause,
+              "v_paused_at": paused_at, "v_flagged": flagged, "v_t_video": clip.duration, "v_guess": guess,
+              "v_correct": correct, "v_score": scoring.score(stored_pause, clip.duration, correct),
+              "v_reaction": reaction_time_ms}
+    with one_writer(conn):
+        result = conn.execute(_ANSWER, {**values, "now": utcnow()})
+        conn.commit()
     if result.rowcount == 0:  # another request answered it in between, or the order is wrong
         trial = _reload(conn, trial_id)
         if trial.answered_at is None:
