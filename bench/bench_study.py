@@ -49,6 +49,8 @@ from study_helpers import (  # noqa: E402
 from study.db import make_engine  # noqa: E402
 
 P99_TARGET_MS = 50.0
+SLOW_S = P99_TARGET_MS / 1000  # requests slower than the target are counted per wall-clock second
+ANSWER_CYCLE = ("trial", "play", "pause", "answer")
 SATURATION_TARGET = 300.0
 CLIENT_PROCESSES = 4
 BARE_APP = """
@@ -115,7 +117,10 @@ async def _session(conn: Connection, name: str, index: int, interval: float, sto
     async def timed(kind: str, method: str, path: str, body: dict | None = None) -> tuple[int, bytes]:
         t0 = time.perf_counter()
         status, data = await conn.request(method, path, body)
-        record.setdefault(kind, []).append(time.perf_counter() - t0)
+        elapsed = time.perf_counter() - t0
+        record.setdefault(kind, []).append(elapsed)
+        if kind in ANSWER_CYCLE and elapsed > SLOW_S:
+            record.setdefault("slow_at", []).append(int(time.time()))
         if status >= 400 and not (kind == "trial" and status == 409):
             record.setdefault("errors", []).append(f"{kind} {status} {data[:120]!r}")
         return status, data
@@ -271,7 +276,8 @@ def load(port: int, participants: int, interval: float, seconds: float, bare: bo
         if application_name else 0.0
     out = {"wall": wall, "server_cpu": tree_cpu(server_pid) - cpu0, "client_cpu": sum(r["cpu"] for r in records),
            "database_cpu": database_cpu,
-           "answers": sum(r.get("answers", 0) for r in records), "errors": sum((r.get("errors", []) for r in records), [])}
+           "answers": sum(r.get("answers", 0) for r in records), "errors": sum((r.get("errors", []) for r in records), []),
+           "slow_at": sum((r.get("slow_at", []) for r in records), [])}
     for kind in ("trial", "play", "pause", "answer"):
         out[kind] = np.asarray(sum((r.get(kind, []) for r in records), [])) * 1000
     out["all"] = np.concatenate([out[k] for k in ("trial", "play", "pause", "answer")])
@@ -290,6 +296,12 @@ def report(name: str, r: dict, target: str = "") -> None:
           flush=True)
     if r["errors"]:
         print("   first errors:", r["errors"][:3], flush=True)
+    if r.get("slow_at"):
+        # Slow requests that bunch into a few seconds are stalls (the machine, the disk), not a steady queue.
+        per_second = np.bincount(np.asarray(r["slow_at"]) - min(r["slow_at"]))
+        worst = np.sort(per_second)[::-1][:3]
+        print(f"   requests over {P99_TARGET_MS:.0f} ms: {len(r['slow_at'])} of {len(r['all'])}, in "
+              f"{int((per_second > 0).sum())} of {r['wall']:.0f} s; the worst 3 s hold {int(worst.sum())}", flush=True)
 
 
 # ---------------------------------------------------------------------- runs
