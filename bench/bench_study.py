@@ -1,7 +1,11 @@
 """Benchmark of the study server (`legible serve`, a real uvicorn on loopback), measured with a
 lean client so that the numbers are the server's: several client processes, each speaking raw
 HTTP/1.1 over keep-alive sockets from one asyncio loop (no HTTP library). Client CPU is reported
-beside server CPU, and every figure beside a bare FastAPI endpoint measured in the same run.
+beside server CPU (on PostgreSQL also the CPU of the database processes that serve the server's
+connections, found by their application_name), every figure beside a bare FastAPI endpoint
+measured in the same run, and each line with the load average when it was measured. Requests
+slower than the p99 target are counted per wall-clock second: bunched into a few seconds, they
+are stalls of the machine, not a queue the server cannot drain.
 
 Two loads, on SQLite and PostgreSQL:
 
