@@ -5,6 +5,9 @@
 from __future__ import annotations
 
 import os
+from collections.abc import AsyncIterator
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import asynccontextmanager
 from pathlib import Path
 
 from fastapi import FastAPI, Request
@@ -16,13 +19,12 @@ from fastapi.staticfiles import StaticFiles
 from sqlalchemy.engine import Engine
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from app.api.errors import service_error_response
 from app.api.routers import motions, pages, participant, researcher
 from app.api.settings import Settings
+from app.api.trial_fast_path import TrialFastPath
 from study.db import make_engine
 from study.service import ServiceError
-
-STATUS = {"not_found": 404, "conflict": 409, "invalid": 422, "forbidden": 403, "rate_limited": 429}
-RETRY_AFTER_S = "60"
 
 
 class BodyLimit:
@@ -116,26 +118,39 @@ def secure_clips(clips_dir: Path) -> None:
             os.chmod(path, 0o600)
 
 
+@asynccontextmanager
+async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
+    """What the app made, it closes when it stops: its database threads and its AUTOCOMMIT
+    engine's connections (the main engine may be the caller's, who disposes it)."""
+    yield
+    app.state.db_executor.shutdown(wait=True)
+    app.state.autocommit_engine.dispose()
+
+
 def create_app(settings: Settings | None = None, engine: Engine | None = None) -> FastAPI:
     settings = settings or Settings()
     settings.resolve_token()
     settings.resolve_color_secret()
     app = FastAPI(title="Legible xArm6 study", version="1", docs_url=None, redoc_url=None,
-                  openapi_url="/api/openapi.json")
+                  openapi_url="/api/openapi.json", lifespan=_lifespan)
     app.state.settings = settings
     app.state.engine = engine or make_engine(settings.resolved_database_url(), settings.database_schema,
                                              settings.data_dir, sqlite_synchronous=settings.sqlite_synchronous)
+    # The trial endpoints' statements each commit on their own (study.trials): an engine whose
+    # connections are in AUTOCOMMIT for good (see make_engine).
+    app.state.autocommit_engine = make_engine(settings.resolved_database_url(), settings.database_schema,
+                                              settings.data_dir, create=False, autocommit=True,
+                                              sqlite_synchronous=settings.sqlite_synchronous)
+    # The participant endpoints' database work runs here (deps.on_session, deps.on_connection):
+    # a few threads, as the work holds the GIL between its round trips and more threads only
+    # contend for it; the framework's larger pool stays for the researcher's endpoints.
+    app.state.db_executor = ThreadPoolExecutor(max_workers=settings.db_threads, thread_name_prefix="legible-db")
     app.state.session_limiter = _session_limiter(settings.session_rate_limit)
     secure_clips(settings.clips_dir)
 
     @app.exception_handler(ServiceError)
     async def _service_error(_request: Request, err: ServiceError):
-        status = STATUS.get(err.kind, 400)
-        headers = {"Retry-After": str(err.retry_after or RETRY_AFTER_S)} if status == 429 else None
-        body = {"detail": err.message}
-        if status == 422:  # one shape for every 422: a value the request's rules refuse
-            body["errors"] = [{"loc": ["body"], "msg": err.message, "type": "value_error"}]
-        return JSONResponse(body, status_code=status, headers=headers)
+        return service_error_response(err)
 
     @app.exception_handler(RequestValidationError)
     async def _validation_error(_request: Request, err: RequestValidationError):
@@ -158,6 +173,7 @@ def create_app(settings: Settings | None = None, engine: Engine | None = None) -
     app.include_router(pages.router)
     app.mount("/static", StaticFiles(directory=settings.static_dir), name="static")
     _offline_docs(app)
+    app.add_middleware(TrialFastPath)  # inside BodyLimit: it sees bodies within the limit only
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
     return app
 
