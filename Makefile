@@ -27,16 +27,15 @@ run: $(STAMP)
 test: $(STAMP) chromium lint
 	$(BIN)/python -m pytest -q
 
-# ruff on the whole tree and mypy (both configured in pyproject.toml) on robot/
-# — study/ still has about 75 mypy findings, mostly SQLModel column typing (issue 10);
-# `make lint-all` includes it.
+# ruff on the whole tree and mypy (both configured in pyproject.toml) on robot/ and study/;
+# `make lint-all` adds planners/ and app/, which still have findings.
 lint: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/mypy robot
+	$(BIN)/mypy robot study
 
 lint-all: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/mypy robot study
+	$(BIN)/mypy robot study planners app
 
 bench: $(STAMP)
 	for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
