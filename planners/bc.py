@@ -44,8 +44,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from planners.demo_set import DEFAULT_VIEWS_DEMOS_DIR
-from planners.demos import DEFAULT_DEMOS_DIR, DemoLibrary, Demonstration
+from planners.demo_set import DEFAULT_VIEWS_DEMOS_DIR, VIEWS_SET_COMMAND
+from planners.demos import DEFAULT_DEMOS_DIR, DemoError, DemoLibrary, Demonstration
 from robot.env import EnvConfig, LegibleReachEnv
 from robot.files import atomic_write
 from robot.model import forward_kinematics, load_model
@@ -66,7 +66,7 @@ FEATURES = ("goal_x", "goal_y", "goal_z", "distraction_x", "distraction_y", "dis
 # Beyond the paper (``BCConfig.goal_relative``): where the objects are seen from the tool tip.
 GOAL_RELATIVE_FEATURES = (*(f"tip_to_goal_{a}" for a in "xyz"), *(f"tip_to_distraction_{a}" for a in "xyz"))
 JOINT_COLUMNS = slice(6, 12)
-REGENERATE_HINT = "regenerate it with `legible train bc` (needs the demonstrations in data/demos/, `legible demos`)"
+REGENERATE_HINT = "regenerate it with `legible train bc` (needs the demonstrations in data/demos/ and data/demos-views/)"
 
 
 class BCArtefactError(RuntimeError):
@@ -89,15 +89,11 @@ class BCConfig:
     state_noise: float = 0.02  # rad, Gaussian noise on the input joint angles
     noise_copies: int = 4  # noisy copies of every pair when state_noise > 0 (the clean pairs stay too)
     residual: bool = True  # the net predicts the step to the next state
-    # Beyond the paper: also input goal - tool tip and distraction - tool tip (forward kinematics of
-    # the joint angles). Without them the policy's resting point is wherever the network's
-    # joint-space map puts the goal, 1-6 cm off on held-out scenes (docs/planners.md); with them
-    # "at the goal, stay" is one input the same for every scene. False = Table II's 15 inputs.
+    # Beyond the paper: also input goal - tool tip and distraction - tool tip, so that "at the goal,
+    # stay" is the same input in every scene (without: held-out misses rest 2-6 cm off the goal,
+    # docs/planners.md). False = Table II's 15 inputs.
     goal_relative: bool = True
-    # Beyond the paper: DAgger (planners.bc_dagger). After the first fit, each round rolls the
-    # policy out on the training scenes, has the expert label the states it visited, adds them
-    # and fits again. 0 = plain behaviour cloning (the paper).
-    dagger_rounds: int = 0
+    dagger_rounds: int = 0  # beyond the paper: DAgger rounds after the fit (planners.bc_dagger); 0 = plain BC
     seed: int = 0
     threads: int = 1
     # rollout
@@ -301,7 +297,7 @@ def train_bc(demos: Sequence[Demonstration] | None = None, config: BCConfig = BC
     rng = np.random.default_rng(config.seed)
     if demos is None:
         folders = [demos_dir] if isinstance(demos_dir, (str, Path)) else list(demos_dir)
-        demos = [demo for folder in folders for demo in DemoLibrary.load(folder).all()]
+        demos = [demo for folder in folders for demo in _library(Path(folder)).all()]
     x, y = build_dataset(demos, config, rng)
     model = fit_bc(x, y, config, progress, "BC epochs")
     model.summary["demos"] = len(demos)
@@ -312,6 +308,15 @@ def train_bc(demos: Sequence[Demonstration] | None = None, config: BCConfig = BC
     if out_dir is not None:
         model.save(out_dir)
     return model
+
+
+def _library(folder: Path) -> DemoLibrary:
+    try:
+        return DemoLibrary.load(folder)
+    except DemoError as err:
+        if folder == DEFAULT_VIEWS_DEMOS_DIR:
+            raise DemoError(f"{err}; the set beyond side and top is recorded with `{VIEWS_SET_COMMAND}`") from err
+        raise
 
 
 def fit_bc(x: np.ndarray, y: np.ndarray, config: BCConfig, progress: bool = True,

@@ -21,6 +21,9 @@ from robot.scenario import Scenario, ScenarioSampling, sample_scenario
 from robot.viewpoint import Viewpoint, ViewpointRange
 
 DEFAULT_VIEWS_DEMOS_DIR = shipped("data", "demos-views")
+# How the shipped data/demos-views was recorded (its index keeps the recipe too).
+VIEWS_SET_COMMAND = ("legible demos --out data/demos-views --per-viewpoint 100 --no-hard-case --sampled 400 "
+                     "--seed 800 --save-rate 25")
 
 
 # The viewpoints issue 12 holds out to test generalisation (azimuth, elevation[, distance]):

@@ -132,15 +132,21 @@ def test_scenario_features_follow_viewpoint():
     assert side.shape == (1, 21) and not np.allclose(side[0, 12:15], top[0, 12:15])
 
 
+@pytest.mark.slow
 def test_the_shipped_model_reaches_the_goal_as_the_readme_states():
-    """README's evaluation table (20 held-out scenes per viewpoint): BC succeeds within 2 cm in
-    45% of side-view and 85% of top-view episodes, within 10 cm in 95% and 100%."""
+    """README (BC, held-out seeds 10000+): within 2 cm and within 10 cm in every one of the first
+    20 scenes of side, top and the four unseen viewpoints (100 each: 98-100%). The model before
+    the goal-relative inputs and the demonstrations beyond side and top reached 45% / 85% (side /
+    top) and 10%, 45%, 5% and 60% on the unseen viewpoints."""
+    from planners.demo_set import UNSEEN_VIEWPOINTS
     from planners.evaluate import EvaluationConfig, evaluate
 
-    result = evaluate(EvaluationConfig(episodes=20, planners=("bc",)), progress=False)
+    views = ("side", "top", *UNSEEN_VIEWPOINTS)
+    result = evaluate(EvaluationConfig(episodes=20, planners=("bc",), viewpoints=views), progress=False)
     summary = {row["viewpoint"]: row for row in result.summary}
-    assert (summary["side"]["success_rate"], summary["side"]["success_rate_10cm"]) == (0.45, 0.95)
-    assert (summary["top"]["success_rate"], summary["top"]["success_rate_10cm"]) == (0.85, 1.0)
+    assert set(summary) == set(views)
+    for view in views:
+        assert (view, summary[view]["success_rate"], summary[view]["success_rate_10cm"]) == (view, 1.0, 1.0)
 
 
 def test_a_model_saved_before_goal_relative_inputs_loads_with_table_ii_inputs(few_demos, tmp_path):
