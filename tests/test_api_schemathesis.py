@@ -52,8 +52,11 @@ def test_schemathesis_finds_no_contract_violation(tmp_path):
             trial = http.get(f"/api/sessions/{participant}/trial").json()["trial_id"]
         config = tmp_path / "schemathesis.toml"
         config.write_text(CONFIG.format(participant=participant, trial=trial, clip=clip))
+        # One worker: with two, schemathesis's threads parse lambdas' source at once, and
+        # CPython 3.11's ast.parse is not thread-safe ("SystemError: AST constructor recursion
+        # depth mismatch" inside hypothesis, which a faster server made happen every run).
         run = subprocess.run([cli, "--config-file", str(config), "--no-color", "run", f"{base}/api/openapi.json",
-                              "--checks", "all", "-H", f"Authorization: Bearer {TOKEN}", "--workers", "2",
+                              "--checks", "all", "-H", f"Authorization: Bearer {TOKEN}", "--workers", "1",
                               "--max-examples", str(MAX_EXAMPLES), "--seed", "1", "--request-timeout", "30"],
                              capture_output=True, text=True, timeout=300, cwd=tmp_path)
     finally:

@@ -1,4 +1,7 @@
-"""Dependencies: a database session per request, the researcher token check, the participant."""
+"""How endpoints reach the database: the participant requests run their work on the app's own
+database threads (``on_session`` with an ORM session, ``on_connection`` on an AUTOCOMMIT
+connection); the researcher's endpoints take a session per request (``DB``). And the
+researcher token check."""
 
 from __future__ import annotations
 
@@ -73,10 +76,11 @@ def releases_db(endpoint):
 
 
 async def on_session(request: Request, work: Callable[[Session], T]) -> T:
-    """The participant endpoints' path: run ``work(session)`` in the thread pool with a session
-    of its own, closed there as soon as it has its answer (one thread hop; no dependency with
-    clean-up, whose exit stack costs more than the work of a small request). The session does
-    not expire what it committed, so building the answer after a commit reads nothing again."""
+    """The participant endpoints' path: run ``work(session)`` on the app's database threads with
+    a session of its own, closed there as soon as it has its answer (one thread hop; no
+    dependency with clean-up, whose exit stack costs more than the work of a small request).
+    The session does not expire what it committed, so building the answer after a commit reads
+    nothing again."""
     engine = request.app.state.engine
 
     def run() -> T:
