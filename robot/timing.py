@@ -271,19 +271,30 @@ def equal_timing(trajectory: Trajectory, arrival_time: float, duration: float, *
     keep = np.concatenate([[True], np.diff(arc) > 1e-9])  # drop samples that do not move at all
     arc, joints = arc[keep], joints[keep]
     times = np.arange(int(round(duration / period)) + 1) * period
-    progress = arc[-1] * minimum_jerk(np.clip(times / arrival_time, 0.0, 1.0))
     if len(arc) >= 3:
         from scipy.interpolate import PchipInterpolator  # shape-preserving: no overshoot between samples
 
-        timed_joints = PchipInterpolator(arc, joints, axis=0)(progress)
+        along = PchipInterpolator(arc, joints, axis=0)
     else:
-        timed_joints = np.column_stack([np.interp(progress, arc, joints[:, j]) for j in range(6)])
+        def along(at: np.ndarray) -> np.ndarray:
+            return np.column_stack([np.interp(at, arc, joints[:, j]) for j in range(6)])
     metadata = {**trajectory.metadata, "timing": {
         "law": "minimum-jerk", "arrival_time": float(arrival_time), "duration": float(duration),
         "arc_length": f"tool tip + {config.joint_arc_weight:g} m/rad of joint motion",
         "path_arc_length": float(arc[-1]), "source_duration": trajectory.duration,
         "source_arrival_time": None if arrival is None else float(trajectory.times[arrival] - trajectory.times[0])}}
-    timed = _with_joints(trajectory, times, timed_joints, metadata, tolerance)
+    law_end = arrival_time
+    for _ in range(3):
+        progress = arc[-1] * minimum_jerk(np.clip(times / law_end, 0.0, 1.0))
+        timed = _with_joints(trajectory, times, along(progress), metadata, tolerance)
+        # Minimum jerk ends so slowly that a tip whose last stretch of arc is mostly joint motion
+        # (a wrist still turning) enters the tolerance frames before the law ends: stretch the law
+        # so that the tip enters it at arrival_time (the law's shape, hence the path, unchanged).
+        entered = first_arrival(timed, tolerance) if arrival is not None else None
+        if entered is None or entered == 0 or abs(times[entered] - arrival_time) <= period / 2:
+            break
+        law_end = min(duration, law_end * arrival_time / times[entered])
+    timed.metadata["timing"]["law_end"] = float(law_end)
     peaks = motion_peaks(timed.times, timed.joints, timed.tip_positions, limits)
     if peaks.within_limits:  # and between the samples, as an arm would play it
         peaks = interpolated_peaks(timed, RetimingConfig().check_rate, limits)

@@ -42,18 +42,17 @@ def test_plan_other_planners_with_seed(tmp_path, planner):
     assert Trajectory.load(out).scenario.seed == 10003
 
 
-def test_plan_sac_is_retimed_to_the_arm_limits(tmp_path):
-    """The docs' example: the shipped SAC policy (trained on v0) moves faster than the xArm6;
-    the trajectory `legible plan` writes is retimed and within the limits, and says so."""
+def test_plan_sac_is_within_the_arm_limits(tmp_path):
+    """The docs' example: the shipped SAC policy (trained on LegibleReach-v1) moves within the
+    xArm6's limits by itself; the trajectory `legible plan` writes says whether it was retimed."""
     out = tmp_path / "sac.npz"
     result, output = invoke("plan", "--planner", "sac", "--viewpoint", "top", "--seed", "9", "--out", str(out))
     assert result.exit_code == 0, output
-    assert "retimed to the xArm6's limits by toppra" in output
     trajectory = Trajectory.load(out)
     peaks = motion_peaks(trajectory.times, trajectory.joints, trajectory.tip_positions)
     assert peaks.within_limits and trajectory.success
     retimed = trajectory.metadata["retimed"]
-    assert retimed["peak_tool_speed_before"] > 1.0 >= peaks.tool_speed
+    assert not retimed or retimed["peak_tool_speed_before"] <= 1.0 + 1e-6  # at most touched for acceleration
     # a real reach: the goal is far from where the gripper starts (0.30, 0, 0.30)
     assert np.linalg.norm(np.asarray(trajectory.scenario.goal[:2]) - [0.3, 0.0]) > 0.3
     assert np.sum(np.linalg.norm(np.diff(trajectory.tip_positions, axis=0), axis=1)) > 0.45
@@ -125,7 +124,8 @@ def test_evaluate_writes_csv_and_table(tmp_path):
         assert float(row["peak_joint_speed"]) <= np.pi and float(row["peak_tool_speed"]) <= 1.0
         assert 0.0 <= float(row["legibility_equal"]) <= 1.0 and 0.0 <= float(row["legibility_to_goal_equal"]) <= 1.0
     sac = [r for r in rows if r["planner"] == "sac"]
-    assert all(r["retimed"] == "True" and float(r["native_peak_tool_speed"]) > 1.0 for r in sac)
+    # the v1 policy's own motion is within the speed limits too (retimed at most for acceleration)
+    assert all(float(r["native_peak_tool_speed"]) <= 1.0 + 1e-6 for r in sac)
     summary = list(csv.DictReader((tmp_path / "eval_summary.csv").open()))
     assert {s["planner"] for s in summary} == {"straight", "sac"}
     assert {"legibility_equal", "peak_tool_speed", "within_limits_rate", "retimed_rate"} <= set(summary[0])

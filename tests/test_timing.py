@@ -35,8 +35,11 @@ def fast_straight():
 
 @pytest.fixture(scope="module")
 def sac_trajectory():
-    """The shipped SAC policy (trained on v0) on a held-out scene: faster than the real arm."""
-    return make_planner("sac", limits=None).plan(Scenario.sample(10_000, viewpoint=Viewpoint.parse("top")))
+    """The v0 SAC policy (data/sac/seed0, the motor model only) on a held-out scene: faster than the real arm."""
+    from planners.sac import DATA
+
+    return make_planner("sac", limits=None, policy_path=DATA / "sac" / "seed0" / "policy.zip").plan(
+        Scenario.sample(10_000, viewpoint=Viewpoint.parse("top")))
 
 
 def test_fast_straight_reach_comes_back_within_limits(fast_straight):
