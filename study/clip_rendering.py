@@ -27,19 +27,25 @@ if TYPE_CHECKING:
 
 
 class _SceneGaps:
-    """Expert minus straight legibility per scene and view (the real planners, cached per scene)."""
+    """Expert minus straight legibility per scene and view (the real planners, loaded once and
+    cached; the gaps cached per scene)."""
 
     def __init__(self, writer: CatalogueWriter):
         self.writer = writer
         self.gaps: dict[str, float | str] = {}
+        self.planners: dict[str, Planner] = {}
+
+    def _planner(self, name: str) -> Planner:
+        if name not in self.planners:
+            self.planners[name] = load_planner(name, options=self.writer.definition.options_for(name))
+        return self.planners[name]
 
     def __call__(self, spec: ClipSpec, scenario: Scenario) -> float | str:
         """The gap, or why it could not be computed."""
         definition = self.writer.definition
         if spec.scenario_json not in self.gaps:
             try:
-                expert, straight = (pipeline.study_timed(load_planner(name, options=definition.options_for(name))
-                                                         .plan(scenario), definition)
+                expert, straight = (pipeline.study_timed(self._planner(name).plan(scenario), definition)
                                     for name in ("expert", "straight"))
                 self.gaps[spec.scenario_json] = pipeline.legibility_gap(expert, straight, definition.render.fps)
             except Exception as err:  # noqa: BLE001  (reported as a failed check)
