@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import threading
 from pathlib import Path
@@ -50,5 +51,7 @@ def register(app: typer.Typer) -> None:
         except KeyboardInterrupt:
             pass
         finally:
-            viewer.stop()
+            finished = viewer.stop()
             console.print("viewer stopped")
+        if not finished:  # ending normally with a thread inside native code aborts the process
+            os._exit(1)

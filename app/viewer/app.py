@@ -91,15 +91,17 @@ class ViewerApp:
             self.worker.submit("probe", self._probe_planners)
         return self
 
-    def stop(self) -> None:
+    def stop(self) -> bool:
+        """Stop serving; False if the worker's running job did not end (``PlanningWorker.stop``)."""
         self._loop.stop()
         with self._sessions_lock:
             sessions = list(self.sessions.values())
         for session in sessions:
             session.close()
-        self.worker.stop()
+        finished = self.worker.stop()
         if self.server is not None:
             self.server.stop()
+        return finished
 
     @property
     def port(self) -> int:
@@ -170,7 +172,7 @@ class ViewerApp:
         return trajectory, message
 
     def _probe_planners(self) -> None:
-        self.planners.probe(self.planner_names)
+        self.planners.probe(self.planner_names, self.worker.stopping)
         with self._sessions_lock:
             sessions = list(self.sessions.values())
         for session in sessions:

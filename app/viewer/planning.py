@@ -68,8 +68,11 @@ class PlannerBank:
             return self.errors[name].summary
         return "not loaded yet"
 
-    def probe(self, names: list[str]) -> None:
+    def probe(self, names: list[str], stopping: threading.Event | None = None) -> None:
+        """Load each planner in turn (so that the menu can say which ones work), until ``stopping``."""
         for name in names:
+            if stopping is not None and stopping.is_set():
+                return
             try:
                 self.get(name)
             except PlannerLoadError:

@@ -3,11 +3,17 @@
 GUI callbacks only queue jobs, so they return at once; jobs from several browsers take turns
 instead of competing for the cores (and a planner object is never used by two plans at once).
 A job is queued under a key (say, "this browser's plan"); a second job with a key already
-queued or running is refused, which is how "Already planning" is decided."""
+queued or running is refused, which is how "Already planning" is decided.
+
+Stopping waits for the running job to end. A job inside native code (importing torch, loading a
+policy, rendering) cannot be interrupted, and a daemon thread still in it when the interpreter
+exits aborts the process ("terminate called without an active exception"), so long jobs check
+``stopping`` between their steps instead."""
 
 from __future__ import annotations
 
 import queue
+import sys
 import threading
 import traceback
 from collections.abc import Callable, Hashable
@@ -21,19 +27,38 @@ class PlanningWorker:
         self._pending: set[Hashable] = set()
         self._cond = threading.Condition()
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self.stopping = threading.Event()  # set by stop(): long jobs end early at their next step
 
     def start(self) -> None:
         self._thread.start()
 
-    def stop(self, timeout: float = 5.0) -> None:
+    def stop(self, timeout: float = 120.0) -> bool:
+        """Refuse new jobs, drop the queued ones, wait for the running one; False if it outlived
+        ``timeout`` (the process should then not be ended normally, see the module doc)."""
+        self.stopping.set()
+        while True:
+            try:
+                item = self._jobs.get_nowait()
+            except queue.Empty:
+                break
+            if item is not None:
+                with self._cond:
+                    self._pending.discard(item[0])
+                    self._cond.notify_all()
         self._jobs.put(None)
+        if not self._thread.is_alive():
+            return True
+        self._thread.join(timeout)
         if self._thread.is_alive():
-            self._thread.join(timeout)
+            print(f"viewer: a job still runs after {timeout:.0f} s", file=sys.stderr)
+            return False
+        return True
 
     def submit(self, key: Hashable, job: Job) -> bool:
-        """Queue ``job``; False (and nothing queued) if a job with ``key`` is queued or running."""
+        """Queue ``job``; False (and nothing queued) if a job with ``key`` is queued or running,
+        or the worker is stopping."""
         with self._cond:
-            if key in self._pending:
+            if key in self._pending or self.stopping.is_set():
                 return False
             self._pending.add(key)
         self._jobs.put((key, job))
