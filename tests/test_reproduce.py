@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from planners.sac import DATA
+from planners.sac import DEFAULT_POLICY
 
 TINY_STUDY = """
 [study]
@@ -86,7 +86,9 @@ def test_reproduce_writes_the_report_and_resumes(tmp_path):
     assert "cannot compute the scene's legibility gap" in md
     # Fig. 5 from the shipped runs' curves.
     curves = json.loads((out / "stages" / "curves.json").read_text())["value"]
-    assert any(f["paper"] and f["root"] == str(DATA / "sac") and len(f["seeds"]) == 3 for f in curves["families"])
+    # The paper's family is the runs behind the shipped `sac` planner (v1), not the v0 runs.
+    paper = [f for f in curves["families"] if f["paper"]]
+    assert [f["root"] for f in paper] == [str(DEFAULT_POLICY.parent.parent)] and len(paper[0]["seeds"]) >= 2
     assert "test run" in md  # the machine note
 
     # A rerun resumes: every stage from the cache, the same claims.
@@ -95,3 +97,17 @@ def test_reproduce_writes_the_report_and_resumes(tmp_path):
     assert again["stages"] and all(stage["cached"] for stage in again["stages"])
     assert [c["verdict"] for c in again["claims"]] == [c["verdict"] for c in claims]
     assert "(cached from an earlier run)" in (out / "report.md").read_text()
+
+
+def test_the_run_stamps_what_each_shipped_planner_loads():
+    """The evaluation's and the clips' cache stamp covers the files every planner class names, so a
+    retrained `sac` (LegibleReach-v1), BC or expert recording is never served from an old cache."""
+    from app.reproduce.stages import shipped_artefacts_of
+    from planners.bc import DEFAULT_BC_DIR
+    from planners.demos import DEFAULT_DEMOS_DIR
+    from planners.registry import PLANNER_NAMES, artefacts
+
+    paths = shipped_artefacts_of(PLANNER_NAMES)
+    assert DEFAULT_POLICY in paths and DEFAULT_POLICY.parent / "config.json" in paths
+    assert DEFAULT_BC_DIR in paths and DEFAULT_DEMOS_DIR in paths
+    assert set(paths) == {path for name in PLANNER_NAMES for path in artefacts(name)}

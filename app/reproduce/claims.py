@@ -32,6 +32,7 @@ PAPER_LIFT = 0.15  # "roughly 15% higher"
 LIFT_RANGE = (PAPER_LIFT / 2, PAPER_LIFT * 2)  # "roughly": between half and twice
 PAPER_RLMIX_TOP = 0.281
 PAPER_FINAL_SUCCESS = 0.95  # "reached almost 100%": at least 95% at the end of the runs
+PAPER_STEPS = 190_000  # "after about 200K steps": the seeds' common curve reaches (nearly) that far
 PAPER_FINAL_RETURN = -50.0  # "converged ... to around -50"
 RETURN_RANGE = (-75.0, -25.0)  # "around -50": within +-50%
 SUCCESS_CLAIM = "SAC's success rate reaches almost 100% after about 200K steps (3 seeds)"
@@ -267,11 +268,16 @@ def training_claims(curves: dict, evaluation: dict) -> list[Claim]:
     ok = family["final_success"] >= PAPER_FINAL_SUCCESS and all(s["success_rate"] >= PAPER_FINAL_SUCCESS for s in held_out)
     steps_to_95 = [s["steps_to_95"] for s in family["seeds"]]
     reached = ", ".join("never" if s is None else f"{s // 1000}K" for s in steps_to_95)
+    complete = seeds >= 3 and family["final_steps"] >= PAPER_STEPS
+    shortfall = "".join([
+        "" if seeds >= 3 else f"; only {seeds} seed(s), not 3",
+        "" if family["final_steps"] >= PAPER_STEPS else
+        f"; the seeds' common curve reaches only {family['final_steps'] // 1000}K of the paper's 200K steps"])
     out.append(Claim("sac-success", SUCCESS_CLAIM, "Sec. IV-A, Fig. 5", "-", measured,
                      f"success stays ≥ 95% from: {reached} steps (per seed)",
-                     "holds" if ok and seeds >= 3 else "partly holds" if ok else "does not hold",
+                     "holds" if ok and complete else "partly holds" if ok else "does not hold",
                      ("every seed ends at or above 95%, and so does the held-out evaluation" if ok else
-                      "the success rate ends below 95%") + ("" if seeds >= 3 else f"; only {seeds} seed(s), not 3")))
+                      "the success rate ends below 95%") + shortfall))
     ret, sd = family["final_return"], family["final_return_sd"]
     inside = RETURN_RANGE[0] <= ret <= RETURN_RANGE[1]
     out.append(Claim("sac-return", RETURN_CLAIM, "Fig. 5",

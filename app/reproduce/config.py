@@ -8,16 +8,17 @@ from pathlib import Path
 
 from planners.evaluate import EvaluationConfig
 from planners.registry import PLANNER_NAMES
-from planners.sac import DATA
+from planners.sac import DATA, DEFAULT_POLICY, RUN_FOLDERS
 from study.definition import DEFAULT_STUDY_PATH, STUDY_FILES_DIR
 from study.model_observer import ObserverConfig
 
 NATIVE_STUDY = DEFAULT_STUDY_PATH  # the paper's study: each planner's own timing
 EQUAL_TIMING_STUDY = STUDY_FILES_DIR / "paper_equal_timing.toml"  # the same, every path on one time law
 # The learning curves Fig. 5 is drawn from: every shipped SAC run with seed*/curve.csv.
-CURVE_ROOTS = tuple(DATA / name for name in ("sac", "sac-v1", "sac-legible", "sac-continuous"))
-# The shipped `sac` planner's runs: the paper's Fig. 5 (three seeds, Table I, 200K steps).
-PAPER_CURVES = DATA / "sac"
+CURVE_ROOTS = tuple(DATA / name for name in dict.fromkeys(RUN_FOLDERS.values()))
+# The runs behind the shipped `sac` planner (its policy is seed 0's): the paper's Fig. 5 (three
+# seeds, Table I, 200K steps).
+PAPER_CURVES = DEFAULT_POLICY.parent.parent
 # Held-out episodes per planner and view. EvaluationConfig's default (20, as in the README's
 # table); the 100-episode evaluation of the README's SAC figures would not fit the 30-minute
 # budget on 2 loaded cores beside the clip rendering.

@@ -11,13 +11,15 @@ from typing import Any
 
 from app.reproduce.cache import StageCache
 from app.reproduce.config import ReproduceConfig
-from planners.sac import DATA
 from study.shipped_clips import code_fingerprint, files_fingerprint
 
-# The artefacts the shipped planners load (the evaluation and the clips depend on them).
-SHIPPED_ARTEFACTS = (DATA / "demos", DATA / "bc", DATA / "sac" / "seed0" / "policy.zip",
-                     DATA / "sac" / "seed0" / "config.json", DATA / "sac-legible" / "seed0" / "policy.zip",
-                     DATA / "sac-legible" / "seed0" / "config.json")
+
+def shipped_artefacts_of(planners: tuple[str, ...] | list[str]) -> tuple[Path, ...]:
+    """The files the shipped planners load (the evaluation and the clips depend on them), as each
+    planner class names them (``planners.registry.artefacts``), so that no list here goes stale."""
+    from planners.registry import artefacts
+
+    return tuple(dict.fromkeys(path for name in planners for path in artefacts(name)))
 
 
 @dataclass
@@ -39,7 +41,7 @@ class Artefacts:
 
 
 def shipped_artefacts(config: ReproduceConfig) -> Artefacts:
-    return Artefacts({}, files_fingerprint(SHIPPED_ARTEFACTS), config.paper_curves)
+    return Artefacts({}, files_fingerprint(shipped_artefacts_of(config.planners)), config.paper_curves)
 
 
 # ---------------------------------------------------------------------- retraining
@@ -48,8 +50,7 @@ def retrain(cache: StageCache, config: ReproduceConfig) -> Artefacts:
     LegibleReach-v1) trained into ``<out>/artefacts``; each model is a stage of its own, and an
     interrupted SAC run resumes from its checkpoint (and replay buffer, deleted once it is done)."""
     from planners.base import make_planner
-    from planners.bc import BCConfig, train_bc
-    from planners.demos import DEFAULT_DEMOS_DIR
+    from planners.bc import DEFAULT_TRAINING_DEMOS, BCConfig, train_bc
     from planners.sac import train_sac
 
     settings = config.retrain
@@ -59,10 +60,10 @@ def retrain(cache: StageCache, config: ReproduceConfig) -> Artefacts:
     bc_config = BCConfig() if settings.bc_epochs is None else BCConfig(epochs=settings.bc_epochs)
 
     def train_bc_stage() -> dict:
-        model = train_bc(config=bc_config, out_dir=bc_dir, demos_dir=DEFAULT_DEMOS_DIR)
+        model = train_bc(config=bc_config, out_dir=bc_dir, demos_dir=DEFAULT_TRAINING_DEMOS)
         return {"summary": {k: v for k, v in model.summary.items() if k != "loss_curve_every_10"}}
 
-    cache.run("retrain-bc", {"config": bc_config.to_dict(), "demos": files_fingerprint((DEFAULT_DEMOS_DIR,))},
+    cache.run("retrain-bc", {"config": bc_config.to_dict(), "demos": files_fingerprint(DEFAULT_TRAINING_DEMOS)},
               train_bc_stage)
     for seed in range(settings.sac_seeds):
         out = root / "sac" / f"seed{seed}"
@@ -78,7 +79,7 @@ def retrain(cache: StageCache, config: ReproduceConfig) -> Artefacts:
     policy = root / "sac" / "seed0" / "policy.zip"
     overrides = {"bc": make_planner("bc", model_dir=bc_dir), "sac": make_planner("sac", policy_path=policy),
                  "rlmix": make_planner("rlmix", policy_path=policy)}
-    return Artefacts(overrides, files_fingerprint((bc_dir, policy)) + files_fingerprint(SHIPPED_ARTEFACTS),
+    return Artefacts(overrides, files_fingerprint((bc_dir, policy)) + files_fingerprint(shipped_artefacts_of(config.planners)),
                      root / "sac", retrained=True, reduced=tuple(settings.reduced))
 
 
