@@ -181,7 +181,11 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
         if buffer_path.exists():
             model.load_replay_buffer(buffer_path)
         else:
-            print(f"[sac] replay buffer {buffer_path} not found: resuming with an empty buffer")
+            # Updates on a near-empty buffer overfit the critics of a trained policy; warm the
+            # buffer up again exactly as a new run does before its first update.
+            model.learning_starts = model.num_timesteps + config.learning_starts
+            print(f"[sac] replay buffer {buffer_path} not found: resuming with an empty buffer "
+                  f"({config.learning_starts} warm-up steps before updates resume)")
         if curve_path.exists():
             rows = list(csv.DictReader(curve_path.open()))
             rows = [r for r in rows if int(r["timesteps"]) <= model.num_timesteps]
@@ -206,7 +210,9 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     # system temp directory on every learn(); its progress CSV is useful here.
     from stable_baselines3.common.logger import configure as configure_logger
 
-    model.set_logger(configure_logger(str(out_dir / "sb3_log"), ["csv"]))
+    # SB3 rewrites progress.csv from the top: a resumed run logs into a folder of its own.
+    log_dir = out_dir / "sb3_log" / (f"from-{model.num_timesteps}" if resume else "")
+    model.set_logger(configure_logger(str(log_dir), ["csv"]))
     (out_dir / RUN_CONFIG).write_text(json.dumps({"seed": seed, "steps": steps, **jsonable(asdict(config))}, indent=2))
     callback = _make_callback(config, out_dir, buffer_path, curve_path, time.time(), wall_offset)
     model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=not resume,
