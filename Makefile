@@ -7,7 +7,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: run test lint lint-all bench install chromium clean
+.PHONY: run test lint bench install chromium clean
 
 install: $(STAMP)
 
@@ -27,13 +27,8 @@ run: $(STAMP)
 test: $(STAMP) chromium lint
 	$(BIN)/python -m pytest -q
 
-# ruff on the whole tree and mypy (both configured in pyproject.toml) on robot/ and study/;
-# `make lint-all` adds planners/ and app/, which still have findings.
+# ruff on the whole tree and mypy (both configured in pyproject.toml) on every package.
 lint: $(STAMP)
-	$(BIN)/ruff check .
-	$(BIN)/mypy robot study
-
-lint-all: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy robot study planners app
 

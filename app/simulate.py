@@ -180,7 +180,7 @@ async def _take_trial(api: _Api, base: str, trial_id: str, decision: Decision, d
     path = f"{base}/trials/{trial_id}"
     await api.call("POST", f"{path}/play")
     play_start = time.monotonic()
-    if decision.paused:
+    if decision.paused and decision.t_pause is not None:  # a pause always has its media time
         await asyncio.sleep(decision.t_pause)
         reaction_ms = (time.monotonic() - play_start) * 1000.0
         await api.call("POST", f"{path}/pause", {"t_pause": decision.t_pause})

@@ -107,7 +107,8 @@ def demo_scenarios(config: DemoSetConfig = DemoSetConfig()) -> list[Scenario]:
 def demo_file_names(scenarios: Sequence[Scenario], config: DemoSetConfig) -> list[str]:
     """demo_<preset>_NN.npz for the fixed viewpoints, demo_view_NNN.npz for the sampled ones."""
     fixed = len(config.viewpoints) * config.per_viewpoint
-    names, counts = [], {}
+    names: list[str] = []
+    counts: dict[str, int] = {}
     for k, scenario in enumerate(scenarios):
         if k >= fixed:
             names.append(f"demo_view_{k - fixed:03d}.npz")

@@ -249,7 +249,7 @@ def summary_table(summary: Sequence[dict[str, Any]]):
                             ("min proj d m", "right"), ("legib.", "right"), ("legib. eq.", "right"),
                             ("to goal", "right"), ("to goal eq.", "right"), ("max q' rad/s", "right"),
                             ("max tip m/s", "right"), ("in limits", "right"), ("retimed", "right")):
-        table.add_column(column, justify=justify, no_wrap=column in ("planner", "view"))
+        table.add_column(column, justify="left" if justify == "left" else "right", no_wrap=column in ("planner", "view"))
     for s in summary:
         table.add_row(s["planner"], s["viewpoint"], str(s["episodes"]), f"{100 * s['success_rate']:.0f}%",
                       f"{100 * s['success_rate_10cm']:.0f}%", number(s["time_to_goal"], 2), f"{s['path_length']:.3f}",

@@ -216,6 +216,7 @@ class LegibleOptimizer:
             result = minimize(f, x0, method="L-BFGS-B", bounds=bounds, options={"maxiter": cfg.max_iterations})
             if best is None or result.fun < best.fun - 1e-9:
                 best = result
+        assert best is not None, "no optimiser start"  # starts always holds the straight reach's
         controls = self._controls(base, best.x)
         terms = self._terms(self._path(controls), straight, scenario)
         straight_terms = self._terms(straight, straight, scenario)
@@ -286,6 +287,9 @@ class ExpertReplayPlanner:
 
         self.config = config
         self.expert_config = replace(expert, **expert_overrides)
+        default = ExpertConfig()
+        # What differs from the optimiser that made the recordings (recorded in each motion's metadata).
+        self.expert_options = {k: v for k, v in asdict(self.expert_config).items() if getattr(default, k) != v}
         self.demos_dir = Path(demos_dir) if demos_dir is not None else DEFAULT_DEMOS_DIR
         self.library = DemoLibrary.load(self.demos_dir, missing_ok=not require_demos)
         self.env = LegibleReachEnv(replace(env_config or EnvConfig(), control_mode="position"))
@@ -300,7 +304,7 @@ class ExpertReplayPlanner:
     def demonstration_for(self, scenario: Scenario):
         # The recordings were made by the default optimiser: an expert with other settings (a
         # study's planner_options, say) plans every scenario itself.
-        demo = self.library.find(scenario, self.config.match_tolerance) if self.expert_config == ExpertConfig() else None
+        demo = self.library.find(scenario, self.config.match_tolerance) if not self.expert_options else None
         if demo is not None:
             return demo, "recorded"
         return self.optimizer.demonstration(scenario), "optimized-on-demand"
@@ -317,9 +321,8 @@ class ExpertReplayPlanner:
     def plan(self, scenario: Scenario, on_step=None) -> Trajectory:
         demo, source = self.demonstration_for(scenario)
         meta: dict[str, Any] = {"demo_source": source, "demo_name": demo.name, "demo_origin": demo.source}
-        changed = {k: v for k, v in asdict(self.expert_config).items() if getattr(ExpertConfig(), k) != v}
-        if changed:
-            meta["expert_options"] = changed
+        if self.expert_options:
+            meta["expert_options"] = dict(self.expert_options)
         if source != "recorded":
             meta["note"] = "no recorded demonstration matches this scenario; planned one with the optimizer and replayed it"
         return self.replay(demo, scenario, meta, on_step=on_step)

@@ -72,7 +72,8 @@ def _configure_torch(threads: int) -> None:
 def evaluate_policy_success(model, env: LegibleReachEnv, episodes: int, seed_base: int = EVAL_SEED_BASE) -> dict[str, float]:
     """Deterministic rollouts on fixed scenarios: return, success at 2 cm and 10 cm (ever
     reached during the episode), median final distance, success per viewpoint."""
-    returns, success, success10, final, by_view = [], [], [], [], {"side": [], "top": []}
+    returns, success, success10, final = [], [], [], []
+    by_view: dict[str, list[bool]] = {"side": [], "top": []}
     for i in range(episodes):
         obs, info = env.reset(seed=seed_base + i)
         total, reached, reached10 = 0.0, False, False
@@ -88,6 +89,7 @@ def evaluate_policy_success(model, env: LegibleReachEnv, episodes: int, seed_bas
         success.append(reached)
         success10.append(reached10)
         final.append(info["d_goal"])
+        assert env.scenario is not None  # set by reset()
         by_view.setdefault(env.scenario.viewpoint.name, []).append(reached)
     return {
         "mean_return": float(np.mean(returns)),

@@ -68,6 +68,7 @@ class TrialFastPath:
         return await self._answer(scope, replay, send, kind, work)
 
     async def _answer(self, scope: Scope, receive: Receive, send: Send, kind: str, work: Work) -> None:
+        response: Response
         try:
             result = await run_on_connection(scope["app"].state, work)
         except ServiceError as err:

@@ -105,6 +105,8 @@ class ViewerApp:
 
     @property
     def port(self) -> int:
+        if self.server is None:
+            raise RuntimeError("the viewer is not started")
         return self.server.get_port()
 
     @property

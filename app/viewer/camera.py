@@ -36,7 +36,7 @@ class CameraPose:
 def camera_pose(viewpoint: Viewpoint, ortho_standoff: float = ORTHO_STANDOFF) -> CameraPose:
     look_at = np.asarray(viewpoint.lookat, dtype=float)
     towards_camera = -viewpoint.forward
-    if viewpoint.orthographic:
+    if viewpoint.orthographic or viewpoint.distance is None:
         distance = ortho_standoff
         fov = 2.0 * np.arctan(0.5 * viewpoint.ortho_height / distance)
     else:

@@ -87,7 +87,8 @@ def geom_rgba(model: mujoco.MjModel, geom_id: int) -> tuple[float, float, float,
     when it has one, else the geom's own rgba."""
     mat_id = int(model.geom_matid[geom_id])
     if mat_id < 0:
-        return tuple(float(v) for v in model.geom_rgba[geom_id])
+        r, g, b, a = (float(v) for v in model.geom_rgba[geom_id])
+        return r, g, b, a
     rgba = np.array(model.mat_rgba[mat_id], dtype=float)
     tex_ids = np.atleast_1d(model.mat_texid[mat_id])
     tex_ids = tex_ids[tex_ids >= 0]
@@ -95,7 +96,8 @@ def geom_rgba(model: mujoco.MjModel, geom_id: int) -> tuple[float, float, float,
         mean = _texture_mean_rgb(model, int(tex_ids[0]))
         if mean is not None:
             rgba[:3] *= mean
-    return tuple(float(v) for v in rgba)
+    r, g, b, a = (float(v) for v in rgba)
+    return r, g, b, a
 
 
 def geom_mesh(model: mujoco.MjModel, geom_id: int) -> trimesh.Trimesh:

@@ -123,7 +123,7 @@ def _stream(session: ViewerSession, planner, name: str, scenario: Scenario) -> T
             _, quat = session.scene.pose_streamed(joints)
             streamed.add(t, joints, tip, quat)
             session.scene.draw_streamed_path(np.array(streamed.tips))
-            session.gui.timeline.value = round(t, 2)
+            session.gui.timeline.value = round(t, 2)  # type: ignore[misc]  # viser's props class declares value read-only; the handle's setter exists
             so_far = streamed.so_far()
             if so_far is not None:
                 session.gui.plot.data = plot_series(belief_curve(so_far, scenario.viewpoint))

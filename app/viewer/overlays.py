@@ -57,7 +57,8 @@ def plane_frame(viewpoint: Viewpoint, offset: float = PLANE_OFFSET) -> PlaneFram
     center = np.asarray(viewpoint.lookat) + offset * viewpoint.forward
     # Orthographic: parallel rays, the plane shows the projection unscaled. Perspective: the
     # projection is measured at the look-at depth, so scale it out to the plane along the rays.
-    scale = 1.0 if viewpoint.orthographic else (viewpoint.distance + offset) / viewpoint.distance
+    distance = viewpoint.distance
+    scale = 1.0 if viewpoint.orthographic or distance is None else (distance + offset) / distance
     return PlaneFrame(center, viewpoint.right, viewpoint.up, scale)
 
 

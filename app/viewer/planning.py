@@ -16,6 +16,7 @@ import time
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 
@@ -129,7 +130,9 @@ def plan_streaming(planner: Planner, scenario: Scenario, on_state: OnState, pace
         model = load_model()
         tip0, _ = forward_kinematics(model, mujoco.MjData(model), START_QPOS)
         emit(0.0, START_QPOS, tip0)
-        trajectory = planner.plan(scenario, on_step=lambda info: emit(float(info["time"]), info["joints"], info["tip"]))
+        # accepts_on_step checked it; the Planner protocol itself has no on_step
+        trajectory = cast(Any, planner).plan(
+            scenario, on_step=lambda info: emit(float(info["time"]), info["joints"], info["tip"]))
         return trajectory
     trajectory = planner.plan(scenario)
     t0 = trajectory.times[0]

@@ -26,7 +26,8 @@ class RobotSceneStyle:
 
 
 def _rgb255(rgb) -> tuple[int, int, int]:
-    return tuple(int(round(255 * min(1.0, max(0.0, c)))) for c in rgb[:3])
+    r, g, b = (int(round(255 * min(1.0, max(0.0, c)))) for c in rgb[:3])
+    return r, g, b
 
 
 class RobotScene:

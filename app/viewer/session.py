@@ -135,8 +135,8 @@ class ViewerSession:
 
     def _random_scenario(self) -> None:
         with self.lock:
-            self.gui.scenario.value = SCENARIO_KINDS[2]
-            self.gui.seed.value = int(self._rng.integers(0, 2**31 - 1))
+            self.gui.scenario.value = SCENARIO_KINDS[2]  # type: ignore[misc]  # viser's props class declares value read-only; the handle's setter exists
+            self.gui.seed.value = int(self._rng.integers(0, 2**31 - 1))  # type: ignore[misc]  # viser's props class declares value read-only; the handle's setter exists
         self._on_scenario()
 
     def _on_viewpoint(self) -> None:
@@ -225,7 +225,7 @@ class ViewerSession:
         """Pose the arm (and the ghost) at time ``t`` of the shown motion and send it now."""
         with self.lock, self.client.atomic():
             self.scene.pose(self.state, t)
-            self.gui.timeline.value = round(float(t), 2)
+            self.gui.timeline.value = round(float(t), 2)  # type: ignore[misc]  # viser's props class declares value read-only; the handle's setter exists
             self._update_plot()
         self.client.flush()  # now rather than at the next 1/60 s message window
 

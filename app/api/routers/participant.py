@@ -34,7 +34,7 @@ Slug = Annotated[str, Path(max_length=64, pattern=r"^[a-z0-9][a-z0-9_-]*$")]
 OpaqueId = Annotated[str, Path(max_length=64, pattern=r"^[A-Za-z0-9_\-]+$")]
 VIDEO_TYPES = {"video/mp4": {"schema": {"type": "string", "format": "binary"}},
                "video/webm": {"schema": {"type": "string", "format": "binary"}}}
-VIDEO_RESPONSES = {200: {"content": VIDEO_TYPES, "description": "the clip"},
+VIDEO_RESPONSES: dict[int | str, dict[str, Any]] = {200: {"content": VIDEO_TYPES, "description": "the clip"},
                    206: {"content": VIDEO_TYPES, "description": "the requested byte range of the clip"}}
 
 

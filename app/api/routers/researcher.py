@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Path, Query
 from fastapi.responses import JSONResponse, Response
@@ -16,7 +16,7 @@ from study.results import POPULATIONS, results
 
 router = APIRouter(prefix="/api/researcher", tags=["researcher"], dependencies=[Researcher],
                    responses=error_responses(401, 403, 404, 413, 422))
-CSV_RESPONSE = {200: {"content": {"text/csv": {"schema": {"type": "string"}}},
+CSV_RESPONSE: dict[int | str, dict[str, Any]] = {200: {"content": {"text/csv": {"schema": {"type": "string"}}},
                       "description": "one row per trial (spreadsheet-safe)"}}
 Slug = Annotated[str, Path(max_length=64, pattern=r"^[a-z0-9][a-z0-9_-]*$")]
 OpaqueId = Annotated[str, Path(max_length=64, pattern=r"^[A-Za-z0-9_\-]+$")]
@@ -83,6 +83,8 @@ def trial_stimulus(participant_id: OpaqueId, trial_id: OpaqueId, db: DB):
     if trial is None or trial.participant_id != participant.id:
         raise service.ServiceError("not_found", "unknown trial id for this participant")
     clip = db.get(Clip, trial.clip_id)
+    if clip is None:  # a trial's clip row is never deleted; a hand-edited database could lose it
+        raise service.ServiceError("not_found", "this trial's clip is no longer in the catalogue")
     shown = trials.clip_file(clip)
     return {"participant_id": participant.id, "trial_id": trial.id, "clip_id": clip.id, "role": trial.role,
             "goal_color": shown.goal_color, "distraction_color": shown.distraction_color,
