@@ -278,6 +278,9 @@ def evaluate_command(
         None, help="equal timing: the common arrival time, s (default EvaluationConfig's: 2.4, the expert's)"),
     out: Path = typer.Option(runtime_dir() / "runtime" / "evaluation.csv", "--out", "-o",
                              help="per-episode CSV; the summary goes beside it as *_summary.csv"),
+    hard_scene: bool = typer.Option(False, "--hard-scene/--no-hard-scene",
+                                    help="also the paper's hard scene: how far each planner rises over (side) and "
+                                         "swings around (top) the distraction on its path, into *_hard_scene.csv"),
 ) -> None:
     """Every planner in every viewpoint on held-out scenarios (seeds 10000+): success, legibility
     (native and equal timing), speed."""
@@ -307,6 +310,15 @@ def evaluate_command(
     # numbers whole, never "0.3…": a console as wide as the table, even where the terminal is not
     Console(file=console.file, width=max(console.width, 200)).print(summary_table(result.summary))
     console.print(f"[green]wrote[/] {rows_path} and {summary_path}")
+    if hard_scene:
+        from planners.base import make_planner
+        from planners.hard_scene import HARD_SCENE_FIELDS, hard_scene_rows, hard_scene_table
+
+        rows = hard_scene_rows(loaded, make_planner("straight"),
+                               tuple(v for v in config.viewpoints if v in ("side", "top")) or ("side", "top"))
+        hard_path = write_csv(rows, out.with_name(out.stem + "_hard_scene.csv"), HARD_SCENE_FIELDS)
+        Console(file=console.file, width=max(console.width, 160)).print(hard_scene_table(rows))
+        console.print(f"[green]wrote[/] {hard_path}")
 
 
 # ---------------------------------------------------------------------------------- wiring

@@ -1,0 +1,98 @@
+"""How a planner passes the paper's hard scene: the distraction on the straight path to the goal
+(``Scenario.on_the_way``), where a legible motion has to leave that path to tell the goals apart.
+
+From the side the observer sees heights, so a legible reach rises over the distraction; from the
+top it sees the table plane, so it swings around it. Measured on the tool tip up to its first
+arrival within the success tolerance (the whole motion if it never arrives):
+
+| metric | meaning |
+|---|---|
+| ``height_at_distraction`` | tip height (m) where the tip passes the distraction along the start-goal line |
+| ``peak_height`` | highest tip point (m) |
+| ``sideways_swing`` | largest distance (m) of the tip, in the table plane, from the start-goal line |
+| ``rise_over_straight`` | ``height_at_distraction`` minus the straight reach's |
+| ``swing_over_straight`` | ``sideways_swing`` minus the straight reach's |
+
+``legible evaluate --hard-scene`` prints them per planner and view beside the targets of the
+learned-planners issue: from the side at least 5 cm above the straight reach at the distraction,
+from the top at least 5 cm sideways.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from robot.scenario import Scenario
+from robot.trajectory import SUCCESS_TOLERANCE, Trajectory, first_arrival
+
+RISE_TARGET = 0.05  # m above the straight reach where it passes the distraction (side view)
+SWING_TARGET = 0.05  # m sideways of the start-goal line (top view)
+HARD_SCENE_FIELDS = ["planner", "viewpoint", "height_at_distraction", "peak_height", "sideways_swing",
+                     "rise_over_straight", "swing_over_straight", "target", "meets_target"]
+
+
+def passing_metrics(trajectory: Trajectory, tolerance: float = SUCCESS_TOLERANCE) -> dict[str, float]:
+    """Height at the distraction, peak height and sideways swing of the tip (see the module doc)."""
+    arrival = first_arrival(trajectory, tolerance)
+    tips = np.asarray(trajectory.tip_positions, float)[: None if arrival is None else arrival + 1]
+    goal = np.asarray(trajectory.scenario.goal, float)
+    distraction = np.asarray(trajectory.scenario.distraction, float)
+    start = tips[0]
+    line = goal[:2] - start[:2]
+    length = float(np.linalg.norm(line))
+    if length < 1e-9:
+        raise ValueError("the tip starts above the goal: no start-goal line to measure from")
+    axis = line / length
+    normal = np.array([-axis[1], axis[0]])
+    along = (tips[:, :2] - start[:2]) @ axis
+    sideways = (tips[:, :2] - start[:2]) @ normal
+    at = float((distraction[:2] - start[:2]) @ axis)
+    crossing = np.flatnonzero((along[:-1] < at) & (along[1:] >= at))
+    if len(crossing):
+        k = int(crossing[0])
+        w = (at - along[k]) / (along[k + 1] - along[k])
+        height = float((1 - w) * tips[k, 2] + w * tips[k + 1, 2])
+    else:  # never got that far along the line
+        height = math.nan
+    return {"height_at_distraction": height, "peak_height": float(tips[:, 2].max()),
+            "sideways_swing": float(np.abs(sideways).max())}
+
+
+def hard_scene_rows(planners: Mapping[str, Any], straight: Any, viewpoints: tuple[str, ...] = ("side", "top"),
+                    mirror: bool = False) -> list[dict[str, Any]]:
+    """One row per planner and view on ``Scenario.on_the_way`` (``mirror``: its mirror image),
+    each beside the straight reach ``straight`` on the same scene."""
+    rows = []
+    for view in viewpoints:
+        scenario = Scenario.on_the_way(view, mirror=mirror)
+        reference = passing_metrics(straight.plan(scenario))
+        for name, planner in planners.items():
+            if not getattr(planner, "supports", lambda _v: True)(scenario.viewpoint):
+                continue
+            metrics = passing_metrics(planner.plan(scenario))
+            rise = metrics["height_at_distraction"] - reference["height_at_distraction"]
+            swing = metrics["sideways_swing"] - reference["sideways_swing"]
+            target, met = ((f"rise >= {RISE_TARGET * 100:.0f} cm", rise >= RISE_TARGET) if view == "side" else
+                           (f"swing >= {SWING_TARGET * 100:.0f} cm", metrics["sideways_swing"] >= SWING_TARGET)
+                           if view == "top" else ("-", False))
+            rows.append({"planner": name, "viewpoint": view, **metrics, "rise_over_straight": rise,
+                         "swing_over_straight": swing, "target": target, "meets_target": bool(met)})
+    return rows
+
+
+def hard_scene_table(rows: list[dict[str, Any]]):
+    from rich.table import Table
+
+    table = Table(title="The paper's hard scene (the distraction on the straight path; tool tip until its first arrival)")
+    for column in ("planner", "view", "height at distraction (m)", "peak height (m)", "sideways (m)",
+                   "rise over straight (m)", "target", "met"):
+        table.add_column(column, justify="left" if column in ("planner", "view", "target") else "right")
+    for r in rows:
+        table.add_row(r["planner"], r["viewpoint"], f"{r['height_at_distraction']:.3f}", f"{r['peak_height']:.3f}",
+                      f"{r['sideways_swing']:.3f}", f"{r['rise_over_straight']:+.3f}", r["target"],
+                      "yes" if r["meets_target"] else "no")
+    return table

@@ -1,0 +1,60 @@
+"""The hard-scene measures (planners/hard_scene.py) on hand-made paths and on the real planners."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planners.hard_scene import hard_scene_rows, passing_metrics
+from robot.scenario import Scenario
+from robot.trajectory import Trajectory
+
+
+def _path(tips: np.ndarray, scenario: Scenario) -> Trajectory:
+    n = len(tips)
+    return Trajectory(np.arange(n) * 0.04, np.zeros((n, 6)), tips, np.tile([1.0, 0, 0, 0], (n, 1)), scenario,
+                      "hand", True)
+
+
+def test_an_arc_over_the_distraction_measured_by_hand():
+    scenario = Scenario.on_the_way("side")  # goal (0.6, 0, 0.01), distraction (0.4, 0, 0.01)
+    x = np.linspace(0.2, 0.6, 41)  # 1 cm steps; the distraction at x = 0.4 is sample 20
+    z = 0.30 - 0.29 * ((x - 0.2) / 0.4) ** 2 + 0.1 * np.sin(np.pi * (x - 0.2) / 0.4)
+    y = 0.03 * np.sin(np.pi * (x - 0.2) / 0.4)  # 3 cm sideways at the middle
+    metrics = passing_metrics(_path(np.column_stack([x, y, z]), scenario))
+    assert metrics["height_at_distraction"] == pytest.approx(0.30 - 0.29 * 0.25 + 0.1, abs=1e-9)
+    assert metrics["peak_height"] == pytest.approx(z.max())
+    assert metrics["sideways_swing"] == pytest.approx(0.03, abs=1e-9)
+
+
+def test_measures_stop_at_the_first_arrival():
+    scenario = Scenario.on_the_way("top")
+    x = np.concatenate([np.linspace(0.2, 0.6, 21), np.full(5, 0.6)])
+    tips = np.column_stack([x, np.zeros_like(x), np.full_like(x, 0.01)])
+    tips[21:, 1] = 0.2  # wandering off after the arrival does not count
+    assert passing_metrics(_path(tips, scenario))["sideways_swing"] == pytest.approx(0.0)
+
+
+@pytest.mark.slow
+def test_the_expert_rises_over_the_distraction_from_the_side_and_the_straight_reach_does_not():
+    from planners.base import make_planner
+
+    straight = make_planner("straight")
+    rows = {(r["planner"], r["viewpoint"]): r
+            for r in hard_scene_rows({"straight": straight, "expert": make_planner("expert")}, straight)}
+    assert rows["straight", "side"]["rise_over_straight"] == pytest.approx(0.0)
+    assert not rows["straight", "side"]["meets_target"] and not rows["straight", "top"]["meets_target"]
+    assert rows["expert", "side"]["meets_target"], rows["expert", "side"]
+
+
+@pytest.mark.slow
+def test_the_shipped_legibility_reward_policy_leaves_the_straight_path_as_its_observer_needs():
+    """The README's hard-scene figures: sac-legible rises over the distraction from the side and
+    swings around it from the top; Eq. 1's sac does not rise (the issue's finding)."""
+    from planners.base import make_planner
+
+    straight = make_planner("straight")
+    rows = {(r["planner"], r["viewpoint"]): r for r in hard_scene_rows(
+        {"sac": make_planner("sac"), "sac-legible": make_planner("sac-legible")}, straight)}
+    assert rows["sac-legible", "side"]["meets_target"] and rows["sac-legible", "top"]["meets_target"]
+    assert rows["sac", "side"]["rise_over_straight"] < 0.05
