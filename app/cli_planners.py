@@ -278,6 +278,9 @@ def evaluate_command(
         None, help="equal timing: the common arrival time, s (default EvaluationConfig's: 2.4, the expert's)"),
     out: Path = typer.Option(runtime_dir() / "runtime" / "evaluation.csv", "--out", "-o",
                              help="per-episode CSV; the summary goes beside it as *_summary.csv"),
+    policy_seed: int | None = typer.Option(
+        None, "--policy-seed", min=0,
+        help="the SAC planners load seed N of their runs (data/<run>/seedN/policy.zip) instead of the shipped seed 0"),
     hard_scene: bool = typer.Option(False, "--hard-scene/--no-hard-scene",
                                     help="also the paper's hard scene: how far each planner rises over (side) and "
                                          "swings around (top) the distraction on its path, into *_hard_scene.csv"),
@@ -297,7 +300,7 @@ def evaluate_command(
     except ValueError as err:
         raise typer.BadParameter(str(err)) from None
     with console.status("loading planners..."):
-        loaded, skipped = load_planners(config.planners)
+        loaded, skipped = load_planners(config.planners, _seed_factory(policy_seed))
     for name, why in skipped.items():
         console.print(f"[yellow]skipping {name}:[/] {why}", soft_wrap=True)
     if not loaded:
@@ -319,6 +322,24 @@ def evaluate_command(
         hard_path = write_csv(rows, out.with_name(out.stem + "_hard_scene.csv"), HARD_SCENE_FIELDS)
         Console(file=console.file, width=max(console.width, 160)).print(hard_scene_table(rows))
         console.print(f"[green]wrote[/] {hard_path}")
+
+
+def _seed_factory(seed: int | None):
+    """make_planner, with the SAC planners on seed ``seed`` of their runs (None: the shipped ones)."""
+    from planners.base import make_planner
+    from planners.registry import planner_class
+
+    def factory(name: str):
+        default = getattr(planner_class(name), "default_policy", None)
+        if seed is None or default is None:
+            return make_planner(name)
+        policy = Path(default).parent.parent / f"seed{seed}" / "policy.zip"
+        if not policy.exists():
+            raise FileNotFoundError(f"{policy} does not exist: seed {seed} of that run has not finished "
+                                    f"(its checkpoint.zip, if any, resumes with `legible train sac --seed {seed} --resume`)")
+        return make_planner(name, policy_path=policy)
+
+    return factory
 
 
 # ---------------------------------------------------------------------------------- wiring

@@ -132,6 +132,20 @@ def test_evaluate_writes_csv_and_table(tmp_path):
     assert "legib. eq." in output and "max tip m/s" in output and "retimed" in output
 
 
+def test_evaluate_a_policy_seed_and_the_hard_scene(tmp_path):
+    """--policy-seed loads the SAC planners from seed N of their runs (a seed that has no policy yet
+    is skipped, saying why); --hard-scene writes the on-the-way scene's table beside the summary."""
+    out = tmp_path / "eval.csv"
+    result, output = invoke("evaluate", "--episodes", "1", "-p", "straight", "-p", "sac", "--policy-seed", "7",
+                            "--hard-scene", "--out", str(out))
+    assert result.exit_code == 0, output
+    assert "skipping sac" in output and "seed7" in output and "has not finished" in output
+    hard = list(csv.DictReader((tmp_path / "eval_hard_scene.csv").open()))
+    assert [(r["planner"], r["viewpoint"]) for r in hard] == [("straight", "side"), ("straight", "top")]
+    assert float(hard[0]["rise_over_straight"]) == 0.0 and hard[0]["meets_target"] == "False"
+    assert "hard scene" in output
+
+
 def test_evaluate_command_stands_alone(tmp_path):
     """Each command is a module-level function: it runs in an app of its own."""
     import typer
