@@ -51,6 +51,9 @@ def register(app: typer.Typer) -> None:
         except KeyboardInterrupt:
             pass
         finally:
+            # A second Ctrl+C while the running job ends would leave its thread behind at exit.
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            console.print("stopping (waiting for the running job)...")
             finished = viewer.stop()
             console.print("viewer stopped")
         if not finished:  # ending normally with a thread inside native code aborts the process

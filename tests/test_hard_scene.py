@@ -18,12 +18,13 @@ def _path(tips: np.ndarray, scenario: Scenario) -> Trajectory:
 
 def test_an_arc_over_the_distraction_measured_by_hand():
     scenario = Scenario.on_the_way("side")  # goal (0.6, 0, 0.01), distraction (0.4, 0, 0.01)
-    x = np.linspace(0.2, 0.6, 41)  # 1 cm steps; the distraction at x = 0.4 is sample 20
-    z = 0.30 - 0.29 * ((x - 0.2) / 0.4) ** 2 + 0.1 * np.sin(np.pi * (x - 0.2) / 0.4)
-    y = 0.03 * np.sin(np.pi * (x - 0.2) / 0.4)  # 3 cm sideways at the middle
+    # The tip starts at x = 0.2 (y 0) and passes x = 0.4 between samples: 0.39 at z 0.30, 0.42 at z 0.36.
+    x = np.array([0.2, 0.3, 0.39, 0.42, 0.5, 0.6])
+    y = np.array([0.0, 0.02, 0.03, 0.025, 0.01, 0.0])
+    z = np.array([0.25, 0.28, 0.30, 0.36, 0.2, 0.01])
     metrics = passing_metrics(_path(np.column_stack([x, y, z]), scenario))
-    assert metrics["height_at_distraction"] == pytest.approx(0.30 - 0.29 * 0.25 + 0.1, abs=1e-9)
-    assert metrics["peak_height"] == pytest.approx(z.max())
+    assert metrics["height_at_distraction"] == pytest.approx(0.30 + (0.01 / 0.03) * 0.06, abs=1e-9)  # 0.32
+    assert metrics["peak_height"] == pytest.approx(0.36)
     assert metrics["sideways_swing"] == pytest.approx(0.03, abs=1e-9)
 
 

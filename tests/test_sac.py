@@ -75,18 +75,22 @@ def test_resume_continues_to_the_requested_total(trained):
 
 def test_resume_without_its_replay_buffer_warms_a_new_one_up_before_updating(tmp_path):
     """A checkpoint shipped without its (large) replay buffer: the resumed run collects
-    ``learning_starts`` steps before its first update, as a new run does, instead of fitting the
-    trained critics to a handful of transitions; its SB3 log goes beside the first one's."""
+    ``learning_starts`` steps (random actions, as a new run's warm-up) before its first update,
+    instead of fitting the trained critics to a handful of transitions; its SB3 log goes beside
+    the first one's."""
     from stable_baselines3 import SAC
 
     out = tmp_path / "seed0"
     train_sac(seed=0, steps=150, out_dir=out, config=TINY, progress_bar=False)
+    updates_before = SAC.load(out / "checkpoint.zip", device="cpu")._n_updates
+    assert updates_before > 0
     first_log = (out / "sb3_log" / "progress.csv").read_text()
     (out / "replay_buffer.pkl").unlink()
-    train_sac(seed=0, steps=300, out_dir=out, resume=True, config=TINY, progress_bar=False)
+    train_sac(seed=0, steps=150 + TINY.learning_starts, out_dir=out, resume=True, config=TINY, progress_bar=False)
     resumed = SAC.load(out / "checkpoint.zip", device="cpu")
-    assert resumed.num_timesteps == 300
+    assert resumed.num_timesteps == 150 + TINY.learning_starts
     assert resumed.learning_starts == 150 + TINY.learning_starts
+    assert resumed._n_updates == updates_before  # every step since the resume was warm-up
     assert (out / "sb3_log" / "progress.csv").read_text() == first_log
     assert (out / "sb3_log" / "from-150" / "progress.csv").exists()
 

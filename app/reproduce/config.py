@@ -16,8 +16,8 @@ NATIVE_STUDY = DEFAULT_STUDY_PATH  # the paper's study: each planner's own timin
 EQUAL_TIMING_STUDY = STUDY_FILES_DIR / "paper_equal_timing.toml"  # the same, every path on one time law
 # The learning curves Fig. 5 is drawn from: every shipped SAC run with seed*/curve.csv.
 CURVE_ROOTS = tuple(DATA / name for name in dict.fromkeys(RUN_FOLDERS.values()))
-# The runs behind the shipped `sac` planner (its policy is seed 0's): the paper's Fig. 5 (three
-# seeds, Table I, 200K steps).
+# The runs behind the shipped `sac` planner (its policy is seed 0's): the paper's Fig. 5 is three
+# such seeds at Table I's settings for 200K steps (the claim says how far the shipped runs are).
 PAPER_CURVES = DEFAULT_POLICY.parent.parent
 # Held-out episodes per planner and view. EvaluationConfig's default (20, as in the README's
 # table); the 100-episode evaluation of the README's SAC figures would not fit the 30-minute

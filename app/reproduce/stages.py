@@ -11,6 +11,7 @@ from typing import Any
 
 from app.reproduce.cache import StageCache
 from app.reproduce.config import ReproduceConfig
+from planners.registry import PLANNER_NAMES
 from study.shipped_clips import code_fingerprint, files_fingerprint
 
 
@@ -41,7 +42,8 @@ class Artefacts:
 
 
 def shipped_artefacts(config: ReproduceConfig) -> Artefacts:
-    return Artefacts({}, files_fingerprint(shipped_artefacts_of(config.planners)), config.paper_curves)
+    # Every planner's, not only those evaluated: the studies' clips use the study files' planners.
+    return Artefacts({}, files_fingerprint(shipped_artefacts_of(PLANNER_NAMES)), config.paper_curves)
 
 
 # ---------------------------------------------------------------------- retraining
@@ -79,7 +81,7 @@ def retrain(cache: StageCache, config: ReproduceConfig) -> Artefacts:
     policy = root / "sac" / "seed0" / "policy.zip"
     overrides = {"bc": make_planner("bc", model_dir=bc_dir), "sac": make_planner("sac", policy_path=policy),
                  "rlmix": make_planner("rlmix", policy_path=policy)}
-    return Artefacts(overrides, files_fingerprint((bc_dir, policy)) + files_fingerprint(shipped_artefacts_of(config.planners)),
+    return Artefacts(overrides, files_fingerprint((bc_dir, policy)) + files_fingerprint(shipped_artefacts_of(PLANNER_NAMES)),
                      root / "sac", retrained=True, reduced=tuple(settings.reduced))
 
 

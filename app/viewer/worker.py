@@ -7,8 +7,8 @@ queued or running is refused, which is how "Already planning" is decided.
 
 Stopping waits for the running job to end. A job inside native code (importing torch, loading a
 policy, rendering) cannot be interrupted, and a daemon thread still in it when the interpreter
-exits aborts the process ("terminate called without an active exception"), so long jobs check
-``stopping`` between their steps instead."""
+exits aborts the process ("terminate called without an active exception"). The planner probe
+checks ``stopping`` between planners; a plan or a clip save runs to its end (seconds)."""
 
 from __future__ import annotations
 
@@ -32,20 +32,12 @@ class PlanningWorker:
     def start(self) -> None:
         self._thread.start()
 
-    def stop(self, timeout: float = 120.0) -> bool:
+    def stop(self, timeout: float = 60.0) -> bool:
         """Refuse new jobs, drop the queued ones, wait for the running one; False if it outlived
         ``timeout`` (the process should then not be ended normally, see the module doc)."""
-        self.stopping.set()
-        while True:
-            try:
-                item = self._jobs.get_nowait()
-            except queue.Empty:
-                break
-            if item is not None:
-                with self._cond:
-                    self._pending.discard(item[0])
-                    self._cond.notify_all()
-        self._jobs.put(None)
+        with self._cond:  # no submit between the flag and the end marker: every job queued is before it
+            self.stopping.set()
+            self._jobs.put(None)
         if not self._thread.is_alive():
             return True
         self._thread.join(timeout)
@@ -61,7 +53,7 @@ class PlanningWorker:
             if key in self._pending or self.stopping.is_set():
                 return False
             self._pending.add(key)
-        self._jobs.put((key, job))
+            self._jobs.put((key, job))
         return True
 
     def pending(self, key: Hashable) -> bool:
@@ -82,7 +74,8 @@ class PlanningWorker:
         while (item := self._jobs.get()) is not None:
             key, job = item
             try:
-                job()
+                if not self.stopping.is_set():  # queued before stop(): dropped, not run
+                    job()
             except Exception:  # noqa: BLE001 (jobs report their own errors; this one escaped)
                 traceback.print_exc()
             finally:
