@@ -204,10 +204,10 @@ def register(app: typer.Typer) -> None:
         main_planners = {c.planner for c in built if c.role == "main"}
         absent = [p for p in definition.planners if p not in main_planners]
         if absent:
-            from study.planner_loading import PLANNER_HINTS
+            from study.planner_loading import planner_hint
 
             console.print(f"[yellow]no clips for planner(s) {', '.join(absent)}[/]; participants get the other "
-                          "conditions only. " + " ".join(f"{p}: {PLANNER_HINTS.get(p, '')}." for p in absent))
+                          "conditions only. " + " ".join(f"{p}: {planner_hint(p)}." for p in absent))
             if strict or not main_planners:
                 console.print("[red]not serving:[/] " + ("--strict is set" if main_planners else "no study clip could be built"))
                 raise typer.Exit(1)

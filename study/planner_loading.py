@@ -11,19 +11,36 @@ from study.definition import StudyDefinition
 if TYPE_CHECKING:
     from planners.base import Planner
 
-PLANNER_HINTS = {
+_HINTS = {
     "expert": "record the expert's demonstrations first: run `legible demos`",
     "bc": "train behaviour cloning on the expert's demonstrations: run `legible demos`, then `legible train bc`",
-    "sac": "train the SAC policy: run `legible train sac`",
-    "rlmix": "RL-Mix runs the SAC policy told the wrong viewpoint: run `legible train sac`",
     "straight": "the straight-line planner ships with the code; reinstall the project (`pip install -e .`)",
 }
+
+
+def planner_hint(name: str) -> str:
+    """How to produce planner ``name``'s artefacts: a SAC planner's own training command (its
+    class's ``train_hint``), else the command for the demonstrations or the BC model."""
+    from planners.registry import planner_class
+
+    if name in _HINTS:  # without importing the planner (BC's module imports torch)
+        return _HINTS[name]
+    try:
+        train_hint = getattr(planner_class(name), "train_hint", None)
+    except (ValueError, ImportError):
+        return ""
+    if train_hint is None:
+        return ""
+    if name.startswith("rlmix"):
+        return f"RL-Mix runs the SAC policy told the wrong viewpoint: run `{train_hint}`"
+    return f"train the SAC policy: run `{train_hint}`"
+
 
 
 class PlannerUnavailable(RuntimeError):
     def __init__(self, planner: str, reason: str):
         self.planner, self.reason = planner, reason
-        self.hint = PLANNER_HINTS.get(planner, "")
+        self.hint = planner_hint(planner)
         super().__init__(f"planner {planner!r} is not available ({reason}); {self.hint}")
 
 

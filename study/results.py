@@ -21,7 +21,7 @@ from sqlmodel import Session, col, select
 
 from study.definition import StudyDefinition
 from study.models import Clip, Participant, Study, Trial, iso_utc
-from study.planner_loading import PLANNER_HINTS
+from study.planner_loading import planner_hint
 from study.scoring import CI_METHOD, summarize
 from study.service import active_clips, definition_of
 
@@ -123,7 +123,7 @@ def results(session: Session, study: Study, population: str | None = None) -> di
         summary = summarize(p.pop("scores"))
         people.append({**p, "mean_score": summary.mean, "excluded": p["exclusion"] is not None})
     built = {c.planner for c in active_clips(session, study) if c.role == "main"}
-    missing = [{"planner": name, "hint": PLANNER_HINTS.get(name, "")} for name in definition.planners if name not in built]
+    missing = [{"planner": name, "hint": planner_hint(name)} for name in definition.planners if name not in built]
     return {
         "study": study.slug, "title": study.title,
         "planners": list(definition.planners), "viewpoints": list(definition.viewpoints),

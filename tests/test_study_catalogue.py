@@ -186,7 +186,10 @@ def test_missing_planner_is_named_with_the_command_that_produces_it(tmp_path, mo
     assert seen[0].planner == "sac" and "legible train sac" in seen[0].hint
     assert planner_loading.missing_planners(study) == {"sac": report.missing["sac"]}
     for name in ("expert", "bc", "rlmix"):
-        assert "legible " in planner_loading.PLANNER_HINTS[name]
+        assert "legible " in planner_loading.planner_hint(name)
+    # Each SAC planner names its own run's training command (one place: its class's train_hint).
+    assert "--legibility-weight 4" in planner_loading.planner_hint("sac-legible")
+    assert "--continuous-views" in planner_loading.planner_hint("sac-continuous")
 
 
 # The previous default study's scene: the near object lies on the base-to-goal line, so the
