@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from planners.sac import DEFAULT_POLICY
+from planners.sac import DATA, DEFAULT_POLICY
 
 TINY_STUDY = """
 [study]
@@ -35,6 +35,10 @@ VERDICTS = ("holds", "partly holds", "does not hold", "not supported", "not meas
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
+def _curve_files() -> dict[str, bytes]:
+    return {str(p): p.read_bytes() for p in sorted(DATA.glob("sac*/seed*/curve.csv"))}
+
+
 def _reproduce(tmp_path, out):
     command = [sys.executable, "-m", "app.cli", "reproduce", "--out", str(out), "--episodes", "1",
                "--planner", "straight", "--planner", "sac", "--participants", "4", "--workers", "1",
@@ -53,6 +57,7 @@ def test_reproduce_writes_the_report_and_resumes(tmp_path):
     # be computed, every clip of this study fails that check and is kept through allow-weak.
     (tmp_path / "equal.toml").write_text(TINY_STUDY.format(slug="tiny-equal", timing="equal", arrival=1.0))
     out = tmp_path / "report"
+    curves_before = _curve_files()  # (see the rerun below)
     printed = _reproduce(tmp_path, out)
     assert "wrote" in printed and "report.html" in printed
 
@@ -91,10 +96,12 @@ def test_reproduce_writes_the_report_and_resumes(tmp_path):
     assert [f["root"] for f in paper] == [str(DEFAULT_POLICY.parent.parent)] and len(paper[0]["seeds"]) >= 2
     assert "test run" in md  # the machine note
 
-    # A rerun resumes: every stage from the cache, the same claims.
+    # A rerun resumes: every stage from the cache, the same claims. A SAC training running on this
+    # machine appends to the shipped curves meanwhile; then the curves stage, and it alone, is redone.
     _reproduce(tmp_path, out)
     again = json.loads((out / "summary.json").read_text())
-    assert again["stages"] and all(stage["cached"] for stage in again["stages"])
+    trained_meanwhile = {"curves"} if _curve_files() != curves_before else set()
+    assert again["stages"] and {s["name"] for s in again["stages"] if not s["cached"]} <= trained_meanwhile
     assert [c["verdict"] for c in again["claims"]] == [c["verdict"] for c in claims]
     assert "(cached from an earlier run)" in (out / "report.md").read_text()
 
