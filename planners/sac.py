@@ -60,6 +60,9 @@ class SACConfig:
     eval_every: int = 5_000
     eval_episodes: int = 20
     checkpoint_every: int = 10_000
+    # A resume without the run's replay buffer (it is not shipped) first refills one with this
+    # many steps of the trained policy's own (stochastic) actions, counted as training steps.
+    resume_refill: int = 10_000
     env: EnvConfig = field(default_factory=EnvConfig)
 
 
@@ -157,6 +160,21 @@ def default_run_dir(env: EnvConfig, seed: int) -> Path:
     return DATA / RUN_FOLDERS[run_kind(env)] / f"seed{seed}"
 
 
+def refill_replay_buffer(model, steps: int) -> None:
+    """Fill ``model``'s (empty) replay buffer with ``steps`` transitions of its own stochastic
+    policy, as training would collect them, and count them as training steps. Updating a trained
+    policy from an empty buffer overfits its critics to a handful of transitions, and a new run's
+    random-action warm-up fills the buffer with motions far from the policy's: either way success
+    fell from 95-100% to 50-65% within 5K steps of a resume (seed 0 of sac-v1 and sac-legible)."""
+    model._last_obs = model.env.reset()
+    for _ in range(steps):
+        action, _ = model.predict(model._last_obs, deterministic=False)
+        buffer_action = model.policy.scale_action(action)
+        new_obs, rewards, dones, infos = model.env.step(action)
+        model._store_transition(model.replay_buffer, buffer_action, new_obs, rewards, dones, infos)
+    model.num_timesteps += steps
+
+
 def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = None, resume: bool = False,
               config: SACConfig = SACConfig(), progress_bar: bool = True) -> Path:
     """Train SAC for ``steps`` environment steps in total (a resumed run continues to that
@@ -183,11 +201,9 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
         if buffer_path.exists():
             model.load_replay_buffer(buffer_path)
         else:
-            # Updates on a near-empty buffer overfit the critics of a trained policy; warm the
-            # buffer up again exactly as a new run does before its first update.
-            model.learning_starts = model.num_timesteps + config.learning_starts
-            print(f"[sac] replay buffer {buffer_path} not found: resuming with an empty buffer "
-                  f"({config.learning_starts} warm-up steps before updates resume)")
+            print(f"[sac] replay buffer {buffer_path} not found: refilling one with {config.resume_refill} "
+                  "steps of the policy's own actions before updates resume")
+            refill_replay_buffer(model, config.resume_refill)
         if curve_path.exists():
             rows = list(csv.DictReader(curve_path.open()))
             rows = [r for r in rows if int(r["timesteps"]) <= model.num_timesteps]

@@ -6,7 +6,7 @@ import csv
 import numpy as np
 import pytest
 
-from planners.sac import RLMixPlanner, SACConfig, SACPlanner, load_policy, tell_viewpoint, train_sac
+from planners.sac import RLMixPlanner, SACConfig, SACPlanner, load_policy, policy_env_config, tell_viewpoint, train_sac
 from robot.env import EnvConfig, LegibleReachEnv
 from robot.scenario import Scenario
 from robot.viewpoint import Viewpoint
@@ -73,26 +73,47 @@ def test_resume_continues_to_the_requested_total(trained):
     assert load_policy(out / "policy.zip").num_timesteps == 450
 
 
-def test_resume_without_its_replay_buffer_warms_a_new_one_up_before_updating(tmp_path):
-    """A checkpoint shipped without its (large) replay buffer: the resumed run collects
-    ``learning_starts`` steps (random actions, as a new run's warm-up) before its first update,
-    instead of fitting the trained critics to a handful of transitions; its SB3 log goes beside
-    the first one's."""
+def test_resume_without_its_replay_buffer_refills_one_with_the_policy_first(tmp_path):
+    """A checkpoint shipped without its (large) replay buffer: the resumed run first collects
+    ``resume_refill`` steps with the trained policy's own actions (counted as training steps),
+    then updates; its SB3 log goes beside the first one's."""
+    from dataclasses import replace
+
     from stable_baselines3 import SAC
 
+    config = replace(TINY, resume_refill=60)
     out = tmp_path / "seed0"
-    train_sac(seed=0, steps=150, out_dir=out, config=TINY, progress_bar=False)
-    updates_before = SAC.load(out / "checkpoint.zip", device="cpu")._n_updates
-    assert updates_before > 0
+    train_sac(seed=0, steps=150, out_dir=out, config=config, progress_bar=False)
     first_log = (out / "sb3_log" / "progress.csv").read_text()
     (out / "replay_buffer.pkl").unlink()
-    train_sac(seed=0, steps=150 + TINY.learning_starts, out_dir=out, resume=True, config=TINY, progress_bar=False)
+    train_sac(seed=0, steps=300, out_dir=out, resume=True, config=config, progress_bar=False)
     resumed = SAC.load(out / "checkpoint.zip", device="cpu")
-    assert resumed.num_timesteps == 150 + TINY.learning_starts
-    assert resumed.learning_starts == 150 + TINY.learning_starts
-    assert resumed._n_updates == updates_before  # every step since the resume was warm-up
+    resumed.load_replay_buffer(out / "replay_buffer.pkl")
+    assert resumed.num_timesteps == 300
+    assert resumed.replay_buffer.size() == 300 - 150  # 60 refilled + 90 trained, none lost or doubled
     assert (out / "sb3_log" / "progress.csv").read_text() == first_log
-    assert (out / "sb3_log" / "from-150" / "progress.csv").exists()
+    assert (out / "sb3_log" / "from-210" / "progress.csv").exists()
+
+
+def test_the_refill_is_the_trained_policys_own_motion(tmp_path):
+    """On the shipped policy's checkpoint: the refilled actions follow the trained actor (its mean
+    action at each stored observation), not a warm-up's uniform noise on [-1, 1]."""
+    import shutil
+
+    from stable_baselines3 import SAC
+
+    from planners.sac import DEFAULT_POLICY, refill_replay_buffer
+
+    shutil.copy(DEFAULT_POLICY.parent / "checkpoint.zip", tmp_path / "checkpoint.zip")
+    model = SAC.load(tmp_path / "checkpoint.zip", env=LegibleReachEnv(policy_env_config(DEFAULT_POLICY)),
+                     device="cpu", buffer_size=1_000)
+    steps_before = model.num_timesteps
+    refill_replay_buffer(model, 100)
+    assert model.num_timesteps == steps_before + 100 and model.replay_buffer.size() == 100
+    observations = model.replay_buffer.observations[:100, 0]
+    stored = model.replay_buffer.actions[:100, 0]
+    mean_action = model.policy.scale_action(model.predict(observations, deterministic=True)[0])
+    assert np.abs(stored - mean_action).mean() < 0.25  # uniform noise would be about 0.7 away
 
 
 def test_resume_without_checkpoint_says_so(tmp_path):
