@@ -330,13 +330,16 @@ def _seed_factory(seed: int | None):
     from planners.registry import planner_class
 
     def factory(name: str):
-        default = getattr(planner_class(name), "default_policy", None)
+        cls = planner_class(name)
+        default = getattr(cls, "default_policy", None)
         if seed is None or default is None:
             return make_planner(name)
         policy = Path(default).parent.parent / f"seed{seed}" / "policy.zip"
         if not policy.exists():
+            # the run's own training command (sac-legible's names its reward weight, ...), on this seed
+            resume = cls.train_hint.replace("--seed 0", f"--seed {seed}") + " --resume"
             raise FileNotFoundError(f"{policy} does not exist: seed {seed} of that run has not finished "
-                                    f"(its checkpoint.zip, if any, resumes with `legible train sac --seed {seed} --resume`)")
+                                    f"(its checkpoint.zip, if any, resumes with `{resume}`)")
         return make_planner(name, policy_path=policy)
 
     return factory

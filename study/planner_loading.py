@@ -36,7 +36,6 @@ def planner_hint(name: str) -> str:
     return f"train the SAC policy: run `{train_hint}`"
 
 
-
 class PlannerUnavailable(RuntimeError):
     def __init__(self, planner: str, reason: str):
         self.planner, self.reason = planner, reason
