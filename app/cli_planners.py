@@ -58,7 +58,7 @@ def plan_command(
     fps: int | None = typer.Option(None, help="clip frame rate (default RenderConfig's: 30)"),
 ) -> None:
     """Plan one motion (within the xArm6's limits) and write its trajectory (and, with --clip, its clip)."""
-    from planners.base import make_planner
+    from planners.base import make_planner, supports
     from robot.legibility import legibility_score
     from robot.scenario import Scenario
 
@@ -70,7 +70,7 @@ def plan_command(
             built = make_planner(planner)
     except Exception as err:  # missing artefacts, optional modules: say which and why
         _fail(f"the {planner} planner could not be loaded: {err}")
-    if not getattr(built, "supports", lambda _view: True)(view):  # RL-Mix: only presets have an opposite
+    if not supports(built, view):  # RL-Mix: only presets have an opposite
         raise typer.BadParameter(f"the {planner} planner is not defined for viewpoint {view.label} "
                                  "(rlmix tells its policy the other preset: use side or top)", param_hint="--viewpoint")
     with console.status(f"planning with {planner} for the {view.label} view..."):
@@ -198,7 +198,7 @@ def train_bc_command(
 
 def train_sac_command(
     seed: int = typer.Option(0, help="the run's seed (default folder data/sac-v1/seedN; with the options below "
-                                   "data/sac-legible/, data/sac-continuous/ or data/sac/ for v0)"),
+                                   "data/sac-legible/, data/sac-legible-progress/, data/sac-continuous/ or data/sac/ for v0)"),
     steps: int | None = typer.Option(None, help="environment steps in total (default train_sac's: 200,000)"),
     out: Path | None = typer.Option(None, "--out", "-o", help="output folder (default: data/<kind>/seedN, see --seed)"),
     resume: bool = typer.Option(False, help="continue from the checkpoint in the output folder"),
@@ -211,6 +211,8 @@ def train_sac_command(
     buffer_size: int | None = typer.Option(None, help="replay buffer transitions (default SACConfig's: 1,000,000)"),
     env_version: str = typer.Option("v1", help="v1 (the real arm's speed limits enforced) or v0 (motor model only)"),
     legibility_weight: float | None = typer.Option(None, help="weight of the legibility reward term (0 = Eq. 1 as published)"),
+    legibility_progress_weight: float | None = typer.Option(
+        None, help="weight of the legibility term paid per unit of progress (robot.reward; folder data/sac-legible-progress/)"),
     continuous_views: bool = typer.Option(False, help="train on viewpoints drawn over azimuth and elevation "
                                                       "(robot.viewpoint.ViewpointRange) instead of side and top"),
 ) -> None:
@@ -232,8 +234,9 @@ def train_sac_command(
         env_options = _given(torque_scale=torque_scale, start_noise=start_noise)
         if max_joint_speed is not None:
             env_options["max_joint_speed"] = max_joint_speed if max_joint_speed > 0 else None
-        if legibility_weight is not None:
-            env_options["reward"] = RewardConfig(legibility_weight=legibility_weight)
+        if legibility_weight is not None or legibility_progress_weight is not None:
+            env_options["reward"] = RewardConfig(**_given(legibility_weight=legibility_weight,
+                                                          legibility_progress_weight=legibility_progress_weight))
         if continuous_views:
             env_options["sampling"] = ScenarioSampling(viewpoint_range=ViewpointRange())
         config = replace(SACConfig(), env=make(**env_options),

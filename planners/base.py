@@ -17,8 +17,9 @@ from planners.registry import PLANNER_NAMES, build
 from robot.limits import XARM6_LIMITS, ArmLimits
 from robot.scenario import Scenario
 from robot.trajectory import Trajectory
+from robot.viewpoint import Viewpoint
 
-__all__ = ["PLANNER_NAMES", "Planner", "WithinLimits", "make_planner"]
+__all__ = ["PLANNER_NAMES", "Planner", "WithinLimits", "make_planner", "supports"]
 
 
 @runtime_checkable
@@ -32,6 +33,14 @@ class Planner(Protocol):
 
         Closed-loop planners (expert replay, BC, SAC, RL-Mix) also accept ``on_step``, called
         with each simulated state as it happens (the viewer streams them)."""
+
+
+def supports(planner: Any, viewpoint: Viewpoint) -> bool:
+    """Whether ``planner`` plans for ``viewpoint``: a planner defined only for some viewpoints
+    says so with its own ``supports(viewpoint)`` (RL-Mix: only the presets have an opposite to
+    be told); every other planner plans for any viewpoint."""
+    own = getattr(planner, "supports", None)
+    return True if own is None else bool(own(viewpoint))
 
 
 class WithinLimits:

@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from planners.base import make_planner
+from planners.base import make_planner, supports
 from planners.registry import PLANNER_NAMES
 from robot.legibility import legibility_score
 from robot.limits import XARM6_LIMITS, motion_peaks
@@ -168,7 +168,7 @@ def evaluate(config: EvaluationConfig = EvaluationConfig(), planners: dict[str, 
 
         iterator = track(jobs, "evaluating", unit="episode")
     for name, scenario in iterator:
-        if not getattr(planners[name], "supports", lambda _v: True)(scenario.viewpoint):
+        if not supports(planners[name], scenario.viewpoint):
             skipped.setdefault(name, f"not defined for viewpoint {scenario.viewpoint.label}")
             continue
         started = time.perf_counter()

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from planners.base import supports
 from robot.scenario import Scenario
 from robot.trajectory import SUCCESS_TOLERANCE, Trajectory, first_arrival
 
@@ -71,7 +72,7 @@ def hard_scene_rows(planners: Mapping[str, Any], straight: Any, viewpoints: tupl
         scenario = Scenario.on_the_way(view, mirror=mirror)
         reference = passing_metrics(straight.plan(scenario))
         for name, planner in planners.items():
-            if not getattr(planner, "supports", lambda _v: True)(scenario.viewpoint):
+            if not supports(planner, scenario.viewpoint):
                 continue
             metrics = passing_metrics(planner.plan(scenario))
             rise = metrics["height_at_distraction"] - reference["height_at_distraction"]

@@ -23,6 +23,9 @@ SHIPPED = {
     # Beyond the paper: SAC with the legibility reward term (robot.reward), and its ablation.
     "sac-legible": "planners.sac:SACLegiblePlanner",
     "rlmix-legible": "planners.sac:RLMixLegiblePlanner",
+    # ... with the legibility term paid per unit of progress instead of per step, and its ablation.
+    "sac-progress": "planners.sac:SACLegibleProgressPlanner",
+    "rlmix-progress": "planners.sac:RLMixLegibleProgressPlanner",
     # SAC trained on continuous viewpoints (azimuth x elevation), for views beyond side and top.
     "sac-continuous": "planners.sac:SACContinuousPlanner",
 }

@@ -29,11 +29,14 @@ from robot.viewpoint import Viewpoint, has_opposite, opposite
 DATA = shipped("data")
 # Where each kind of run lives (data/<folder>/seedN): Eq. 1 on LegibleReach-v1 (the paper's `sac`
 # within the real arm's limits), on v0 (the motor model only: the earlier sessions' shipped runs),
-# with the legibility reward term, and on continuous viewpoints.
-RUN_FOLDERS = {"v1": "sac-v1", "v0": "sac", "legible": "sac-legible", "continuous": "sac-continuous"}
+# with the legibility reward term (per step; per unit of progress), and on continuous viewpoints.
+RUN_FOLDERS = {"v1": "sac-v1", "v0": "sac", "legible": "sac-legible", "legible-progress": "sac-legible-progress",
+               "continuous": "sac-continuous"}
 DEFAULT_POLICY = DATA / RUN_FOLDERS["v1"] / "seed0" / "policy.zip"
 LEGIBLE_POLICY = DATA / RUN_FOLDERS["legible"] / "seed0" / "policy.zip"
 LEGIBLE_TRAIN_HINT = "legible train sac --seed 0 --legibility-weight 4"
+PROGRESS_POLICY = DATA / RUN_FOLDERS["legible-progress"] / "seed0" / "policy.zip"
+PROGRESS_TRAIN_HINT = "legible train sac --seed 0 --legibility-progress-weight 100"
 CONTINUOUS_POLICY = DATA / RUN_FOLDERS["continuous"] / "seed0" / "policy.zip"
 CONTINUOUS_TRAIN_HINT = "legible train sac --seed 0 --continuous-views"
 CURVE_COLUMNS = ["timesteps", "wall_minutes", "mean_return", "success_rate", "success_rate_10cm",
@@ -150,6 +153,8 @@ def run_kind(env: EnvConfig) -> str:
     """Which RUN_FOLDERS entry a run on ``env`` belongs to."""
     if env.sampling.viewpoint_range is not None:
         return "continuous"
+    if env.reward.legibility_progress_weight:
+        return "legible-progress"
     if env.reward.legibility_weight:
         return "legible"
     return env.version
@@ -354,6 +359,23 @@ class RLMixLegiblePlanner(RLMixPlanner):
     name = "rlmix-legible"
     default_policy = LEGIBLE_POLICY
     train_hint = LEGIBLE_TRAIN_HINT
+
+
+class SACLegibleProgressPlanner(SACPlanner):
+    """SAC trained with the legibility term paid per unit of progress beside Eq. 1 (beyond the
+    paper, ``RewardConfig.legibility_progress_weight``), on LegibleReach-v1."""
+
+    name = "sac-progress"
+    default_policy = PROGRESS_POLICY
+    train_hint = PROGRESS_TRAIN_HINT
+
+
+class RLMixLegibleProgressPlanner(RLMixPlanner):
+    """``sac-progress``'s ablation: told the other viewpoint."""
+
+    name = "rlmix-progress"
+    default_policy = PROGRESS_POLICY
+    train_hint = PROGRESS_TRAIN_HINT
 
 
 class SACContinuousPlanner(SACPlanner):

@@ -37,9 +37,19 @@ Reward: Eq. 1 of the paper (``robot.reward``); ``info`` carries every term (``re
 ``d_distract``, ``e_rot``, ``tip_height``), ``is_success`` (tool tip within
 ``success_tolerance`` of the goal) and ``is_success_10cm`` (the paper's code's threshold).
 
-With ``RewardConfig.legibility_weight`` > 0 (off by default: Eq. 1 as published) a fifth term
-``reward_legibility`` = w * (P(goal | path so far) - 0.5) pays for what the observer at the
-viewpoint can infer (``robot.reward``); ``info["goal_belief"]`` carries that posterior.
+Beyond the paper, two optional terms pay for what the observer at the viewpoint can infer
+(``robot.reward``; both off by default: Eq. 1 as published), from P = P(goal | path so far), the
+observer's Dragan posterior in the viewpoint's plane (``info["goal_belief"]``):
+
+==============================  ===========================================  =====================
+``info`` key                    term                                         weight
+==============================  ===========================================  =====================
+``reward_legibility``           w * (P - 0.5), every step                    ``legibility_weight``
+``reward_legibility_progress``  W * (P - 0.5) * new progress towards the     ``legibility_progress_weight``
+                                goal (``info["progress"]``: the drop of
+                                d_goal / d_goal(start) below its smallest
+                                value so far, 0 when not closer than ever)
+==============================  ===========================================  =====================
 
 Episodes are truncated after ``max_steps``; with ``terminate_on_success`` they end on success.
 
@@ -50,7 +60,8 @@ Version history:
   velocity change is capped by its acceleration limit and its speed by 180 deg/s, and the
   whole joint velocity is scaled down where the tool tip would move faster than 1 m/s
   (``EnvConfig.limits``, ``limit_margin``). The sampler checks the projected goal-distraction
-  separation on the scene it returns (after mirroring). Optional legibility reward term.
+  separation on the scene it returns (after mirroring). Optional legibility reward terms (per
+  step; per unit of progress), both off by default.
 * v0: the motor model only (torque-speed line, joints peak near 3.3 rad/s, the tool tip up to
   about 1.9 m/s); ``EnvConfig.v0()``. Policies trained before v1 name no version in their
   ``config.json`` and run on v0.
@@ -247,6 +258,9 @@ class LegibleReachEnv(gym.Env):
         mujoco.mj_forward(self.model, self.data)
         self._steps = 0
         self._start_tip_view = self.scenario.viewpoint.project(self.data.site_xpos[self._tip_site])
+        # The progress term's rho = d_goal / d_goal(start), and its smallest value so far.
+        self._start_d_goal = max(float(np.linalg.norm(self._goal - self.data.site_xpos[self._tip_site])), 1e-6)
+        self._best_remaining = 1.0
         self._objects_view = self.scenario.viewpoint.project(np.array([self._goal, self._distraction]))
         return self._observe()
 
@@ -330,12 +344,16 @@ class LegibleReachEnv(gym.Env):
         obs[31:33] = offset
         d_goal = math.sqrt(float(to_goal @ to_goal))
         reward = self.config.reward
-        belief = None
-        if reward.legibility_weight:
+        belief = progress = None
+        if reward.needs_goal_belief:
             path = np.stack([self._start_tip_view, self._viewpoint.project(tip)])
             belief = float(goal_probabilities(path, self._objects_view, reward.legibility_rationality)[1, 0])
+        if reward.legibility_progress_weight:
+            remaining = d_goal / self._start_d_goal
+            progress = max(0.0, self._best_remaining - remaining)
+            self._best_remaining = min(self._best_remaining, remaining)
         info = reward_from_quantities(d_goal, math.hypot(offset[0], offset[1]),
-                                      rotation_angle(quat, self._goal_quat), float(tip[2]), reward, belief)
+                                      rotation_angle(quat, self._goal_quat), float(tip[2]), reward, belief, progress)
         info["is_success"] = d_goal <= self.config.success_tolerance
         info["is_success_10cm"] = d_goal <= self.config.paper_success_tolerance
         info["time"] = self._steps * self._dt

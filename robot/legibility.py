@@ -71,6 +71,20 @@ def legibility_score(trajectory: Trajectory, viewpoint: Viewpoint | None = None,
     return time_weighted_mean(probs[:end, 0], trajectory.times[:end])
 
 
+def progress_legibility(trajectory: Trajectory, viewpoint: Viewpoint | None = None,
+                        config: LegibilityConfig = LegibilityConfig(), until: int | None = None) -> float:
+    """The integral of (P(G* | S -> Q) - 0.5) over the progress towards the goal, each stretch of
+    progress counted once (rho = d_goal / d_goal(start), progress = the drop of rho below its
+    smallest value so far), at the belief held where it is made: what the env's progress
+    legibility term pays over the trajectory, per unit of its weight (``robot.reward``). It
+    depends on the path alone, not on its timing; with ``until``, up to sample ``until``."""
+    probs = projected_goal_probabilities(trajectory, viewpoint, config)[:, 0]
+    end = None if until is None else until + 1
+    distance = np.linalg.norm(trajectory.tip_positions[:end] - np.asarray(trajectory.scenario.goal), axis=1)
+    best = np.minimum.accumulate(distance / max(float(distance[0]), 1e-6))
+    return float(np.sum((probs[1:len(best)] - 0.5) * (best[:-1] - best[1:])))
+
+
 def confidence_time(trajectory: Trajectory, viewpoint: Viewpoint | None = None,
                     config: LegibilityConfig = LegibilityConfig()) -> tuple[float | None, int | None]:
     """When the model observer first believes in one object above the threshold, and which

@@ -11,6 +11,7 @@ from gymnasium.utils.env_checker import check_env
 from robot.env import OBSERVATION_SIZE, EnvConfig, LegibleReachEnv
 from robot.files import jsonable
 from robot.kinematics import InverseKinematics
+from robot.legibility import goal_probabilities
 from robot.limits import XARM6_LIMITS, motion_peaks
 from robot.model import START_QPOS
 from robot.reward import RewardConfig, reward_from_quantities
@@ -314,3 +315,47 @@ def test_rollout_streams_every_state_to_on_step():
     np.testing.assert_allclose(seen[-1]["joints"], trajectory.joints[-1])
     np.testing.assert_allclose(seen[-1]["tip"], trajectory.tip_positions[-1])
     assert {"reward", "d_goal", "is_success", "time"} <= set(seen[0])
+
+
+def test_progress_legibility_term_pays_each_stretch_of_progress_once():
+    """r_prog = W (P - 0.5) max(0, rho_best - rho): by hand on the function, and in the env on
+    a path that goes towards the goal, back, and towards it again (the way back and the second
+    way out earn nothing until the tool tip is closer than ever)."""
+    config = RewardConfig(legibility_progress_weight=10.0)
+    terms = reward_from_quantities(0.2, 0.3, 0.0, 0.1, config, goal_belief=0.8, progress=0.05)
+    assert terms["reward_legibility_progress"] == pytest.approx(10 * 0.3 * 0.05)
+    assert terms["reward"] == pytest.approx(-6 * 0.2 + 10 * 0.3 * 0.05)
+    assert terms["progress"] == 0.05 and "reward_legibility" not in terms
+    with pytest.raises(ValueError, match="progress"):
+        reward_from_quantities(0.2, 0.3, 0.0, 0.1, config, goal_belief=0.8)
+    with pytest.raises(ValueError, match="negative"):
+        reward_from_quantities(0.2, 0.3, 0.0, 0.1, config, goal_belief=0.8, progress=-0.01)
+    with pytest.raises(ValueError, match=">= 0"):
+        RewardConfig(legibility_progress_weight=-1.0)
+
+    env = LegibleReachEnv(control_mode="position", reward=config)
+    scenario = Scenario.on_the_way("side")
+    _, info = env.reset(options={"scenario": scenario})
+    assert info["progress"] == 0.0 and info["reward_legibility_progress"] == 0.0
+    start_d = info["d_goal"]
+    start_q, start_tip = env.data.qpos[:6].copy(), env.tool_tip()[0]
+    halfway = 0.5 * (start_tip + np.asarray(scenario.goal)) + np.array([0.0, 0.0, 0.05])
+    toward, _ = InverseKinematics().solve(halfway, env.tool_tip()[1], start_q)
+    seen = []
+    for target in [toward] * 15 + [start_q] * 15 + [toward] * 15:
+        _, reward, _, _, info = env.step(target)
+        seen.append(info)
+        view = scenario.viewpoint
+        belief = goal_probabilities(view.project(np.stack([start_tip, env.tool_tip()[0]])),
+                                    view.project(np.array([scenario.goal, scenario.distraction])))[1, 0]
+        assert info["goal_belief"] == pytest.approx(belief)
+        assert info["reward_legibility_progress"] == pytest.approx(10 * (info["goal_belief"] - 0.5) * info["progress"])
+    d = np.array([i["d_goal"] for i in seen])
+    assert d[14] < start_d - 0.05, "the first stretch must get closer to the goal"
+    assert d[29] > d[14] + 0.03, "and the way back further away again"
+    best = np.minimum.accumulate(np.concatenate([[start_d], d])) / start_d
+    np.testing.assert_allclose([i["progress"] for i in seen], best[:-1] - best[1:], atol=1e-12)
+    way_back = [i["progress"] for i in seen[15:30]]
+    assert max(way_back) == 0.0
+    total = sum(i["progress"] for i in seen)
+    assert total == pytest.approx(1 - d.min() / start_d)

@@ -111,3 +111,39 @@ def test_time_weighting_favours_early_certainty():
     expected = np.sum((values[1:] + values[:-1]) / 2) / 4.5
     assert legibility_score(early) == pytest.approx(expected, abs=1e-12)
     assert legibility_score(late) == pytest.approx(0.5, abs=1e-12)  # certainty at the last sample only
+
+
+def test_progress_legibility_is_what_the_env_pays_and_ranks_paths_as_equal_timing_does():
+    """The env's progress legibility term, summed over an episode, is ``progress_legibility``
+    times its weight; and over held-out paths of several planners that integral ranks paths
+    as their legibility to the goal under equal timing does (the reason the term pays it)."""
+    from planners.base import make_planner
+    from planners.evaluate import EvaluationConfig, episode_metrics
+    from robot.env import LegibleReachEnv
+    from robot.legibility import progress_legibility
+    from robot.reward import RewardConfig
+    from robot.rollout import rollout
+    from robot.trajectory import first_arrival
+
+    weight = 7.0
+    env = LegibleReachEnv(control_mode="position", reward=RewardConfig(legibility_progress_weight=weight))
+    expert = make_planner("expert", limits=None)
+    scenario = Scenario.sample(10_003, viewpoint=Viewpoint.preset("top"))
+    demo = expert.plan(scenario)
+    paid: list[float] = []
+    replayed = rollout(env, lambda _obs, step: demo.joints[min(step + 1, len(demo) - 1)], scenario, "replay",
+                       on_step=lambda info: paid.append(info["reward_legibility_progress"]))
+    assert sum(paid) == pytest.approx(weight * progress_legibility(replayed), rel=1e-9, abs=1e-12)
+    assert 0.1 < progress_legibility(replayed) < 0.5
+
+    config = EvaluationConfig()
+    integral, equal = [], []
+    for name in ("straight", "expert", "sac"):
+        planner = make_planner(name)
+        for seed in range(10_000, 10_004):
+            for view in ("side", "top"):
+                trajectory = planner.plan(Scenario.sample(seed, viewpoint=Viewpoint.preset(view)))
+                metrics = episode_metrics(trajectory, trajectory.scenario.viewpoint, config)
+                integral.append(progress_legibility(trajectory, until=first_arrival(trajectory)))
+                equal.append(metrics["legibility_to_goal_equal"])
+    assert np.corrcoef(integral, equal)[0, 1] > 0.9

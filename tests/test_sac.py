@@ -269,3 +269,41 @@ def test_the_shipped_policy_reaches_the_goal_as_the_readme_states():
         assert summary[view]["success_rate"] >= 0.95, (view, summary[view])
         assert summary[view]["time_to_goal"] < 0.7
         assert summary[view]["native_peak_joint_speed"] <= 3.1416 and summary[view]["native_peak_tool_speed"] <= 1.0
+
+
+def test_each_kind_of_run_has_a_folder_of_its_own():
+    """Runs of different rewards, dynamics or viewpoint sampling never resume each other's
+    checkpoints: the default folder follows the env config."""
+    from planners.sac import DATA, default_run_dir
+    from robot.reward import RewardConfig
+    from robot.scenario import ScenarioSampling
+    from robot.viewpoint import ViewpointRange
+
+    configs = {"sac-v1": EnvConfig(), "sac": EnvConfig.v0(),
+               "sac-legible": EnvConfig(reward=RewardConfig(legibility_weight=4.0)),
+               "sac-legible-progress": EnvConfig(reward=RewardConfig(legibility_progress_weight=100.0)),
+               "sac-continuous": EnvConfig(sampling=ScenarioSampling(viewpoint_range=ViewpointRange()))}
+    for folder, config in configs.items():
+        assert default_run_dir(config, 2) == DATA / folder / "seed2"
+
+
+def test_a_progress_reward_run_records_its_reward_and_its_planner_runs_on_it(tmp_path):
+    """The progress legibility term trains end to end and the run's config.json names its
+    weight; the planner rolls the policy out on the run's dynamics (the reward plays no part
+    in a rollout)."""
+    import json
+    from dataclasses import replace
+
+    from planners.sac import SACLegibleProgressPlanner
+    from robot.reward import RewardConfig
+
+    config = replace(TINY, env=EnvConfig(reward=RewardConfig(legibility_progress_weight=100.0)))
+    policy = train_sac(seed=0, steps=150, out_dir=tmp_path / "seed0", config=config, progress_bar=False)
+    recorded = json.loads((tmp_path / "seed0" / "config.json").read_text())["env"]["reward"]
+    assert recorded["legibility_progress_weight"] == 100.0 and recorded["legibility_weight"] == 0.0
+    rows = list(csv.DictReader((tmp_path / "seed0" / "curve.csv").open()))
+    assert [int(r["timesteps"]) for r in rows] == [150]
+    planner = SACLegibleProgressPlanner(policy)
+    assert planner.env.config == replace(EnvConfig(), reward=planner.env.config.reward)
+    trajectory = planner.plan(Scenario.on_the_way("side"))
+    assert trajectory.planner == "sac-progress" and len(trajectory) > 1

@@ -115,9 +115,11 @@ def run_label(root: Path) -> str:
     configs = sorted(root.glob("seed*/config.json"))
     env: dict = json.loads(configs[0].read_text()).get("env", {}) if configs else {}
     version = env.get("version") or "v0"
-    weight = (env.get("reward") or {}).get("legibility_weight") or 0
+    reward = env.get("reward") or {}
+    weight, progress_weight = reward.get("legibility_weight") or 0, reward.get("legibility_progress_weight") or 0
     views = " continuous views" if (env.get("sampling") or {}).get("viewpoint_range") else ""
-    extra = f" + legibility term {weight:g}" if weight else ""
+    extra = (f" + legibility term {weight:g}" if weight else "") + \
+        (f" + progress legibility term {progress_weight:g}" if progress_weight else "")
     return f"{root.name} (LegibleReach-{version}, Eq. 1{extra}{views})"
 
 
