@@ -61,3 +61,18 @@ def test_the_shipped_legibility_reward_policy_leaves_the_straight_path_as_its_ob
     assert rows["sac-legible", "side"]["meets_target"], rows["sac-legible", "side"]
     assert rows["sac-legible", "side"]["rise_over_straight"] > rows["sac", "side"]["rise_over_straight"] + 0.05
     assert rows["sac", "side"]["rise_over_straight"] < 0.05
+
+
+@pytest.mark.slow
+def test_the_shipped_progress_reward_policy_rises_from_the_side_and_swings_from_the_top():
+    """The README's hard-scene figures for sac-progress (seed 0, 200K): the legibility term paid
+    per unit of progress lifts the tool tip over the distraction from the side (+0.100 m over the
+    straight reach) and swings it around from the top (0.073 m sideways): both targets, where
+    sac-legible meets only the side one on seed 0."""
+    from planners.base import make_planner
+
+    rows = {(r["planner"], r["viewpoint"]): r for r in hard_scene_rows(
+        {"sac-progress": make_planner("sac-progress")}, make_planner("straight"))}
+    assert rows["sac-progress", "side"]["meets_target"] and rows["sac-progress", "top"]["meets_target"], rows
+    assert rows["sac-progress", "side"]["rise_over_straight"] == pytest.approx(0.100, abs=0.002)
+    assert rows["sac-progress", "top"]["sideways_swing"] == pytest.approx(0.073, abs=0.002)
