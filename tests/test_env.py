@@ -359,3 +359,30 @@ def test_progress_legibility_term_pays_each_stretch_of_progress_once():
     assert max(way_back) == 0.0
     total = sum(i["progress"] for i in seen)
     assert total == pytest.approx(1 - d.min() / start_d)
+
+
+def test_the_progress_record_restarts_with_every_episode_and_the_per_step_term_is_unchanged():
+    """A second reset pays the progress of its own episode again from rho = 1 (the record is
+    per episode); a config with only the per-step term pays as it did before the progress term
+    existed (no progress key, reward_legibility = w (P - 0.5)); the progress weight survives
+    config.json."""
+    env = LegibleReachEnv(control_mode="position", reward=RewardConfig(legibility_progress_weight=10.0))
+    scenario = Scenario.on_the_way("top")
+    totals = []
+    for _ in range(2):
+        env.reset(options={"scenario": scenario})
+        start_q, tip = env.data.qpos[:6].copy(), env.tool_tip()
+        target, _ = InverseKinematics().solve(0.5 * (tip[0] + np.asarray(scenario.goal)), tip[1], start_q)
+        totals.append(sum(env.step(target)[4]["progress"] for _ in range(20)))
+    assert totals[0] > 0.2 and totals[1] == pytest.approx(totals[0])
+
+    per_step = LegibleReachEnv(reward=RewardConfig(legibility_weight=4.0))
+    per_step.reset(options={"scenario": scenario})
+    _, reward, _, _, info = per_step.step(np.full(6, 0.3))
+    assert "progress" not in info and "reward_legibility_progress" not in info
+    assert info["reward_legibility"] == pytest.approx(4.0 * (info["goal_belief"] - 0.5))
+    assert reward == pytest.approx(sum(info[k] for k in ("reward_goal", "reward_distraction", "reward_rotation",
+                                                          "reward_table", "reward_legibility")))
+
+    config = EnvConfig(reward=RewardConfig(legibility_progress_weight=100.0))
+    assert EnvConfig.from_dict(json.loads(json.dumps(jsonable(asdict(config))))) == config

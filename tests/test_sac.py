@@ -272,8 +272,9 @@ def test_the_shipped_policy_reaches_the_goal_as_the_readme_states():
 
 
 def test_each_kind_of_run_has_a_folder_of_its_own():
-    """Runs of different rewards, dynamics or viewpoint sampling never resume each other's
-    checkpoints: the default folder follows the env config."""
+    """Runs of different kinds (which reward terms, which dynamics, which viewpoint sampling)
+    never resume each other's checkpoints: the default folder follows the kind. (Two weights of
+    the same term share a kind: a second weight needs --out, as the README's weight-300 run.)"""
     from planners.sac import DATA, default_run_dir
     from robot.reward import RewardConfig
     from robot.scenario import ScenarioSampling
