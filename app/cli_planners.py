@@ -244,8 +244,39 @@ def train_sac_command(
                                   buffer_size=buffer_size))
     except ValueError as err:
         raise typer.BadParameter(str(err)) from None
+    _refuse_another_runs_folder(config.env, out, seed, resume)
     path = train_sac(seed=seed, out_dir=out, resume=resume, config=config, **_given(steps=steps))
     console.print(f"[green]wrote[/] {path}")
+
+
+def _refuse_another_runs_folder(env: Any, out: Path | None, seed: int, resume: bool) -> None:
+    """Stop before a training writes into a folder whose run learned on another env: its default
+    folder follows the kind of run (reward terms, dynamics, viewpoint sampling), not the
+    weights, so ``--legibility-progress-weight 300`` would otherwise resume (or overwrite) the
+    weight-100 run in data/sac-legible-progress/."""
+    import json
+
+    from planners.sac import RUN_CONFIG, default_run_dir
+    from robot.env import EnvConfig
+
+    folder = out if out is not None else default_run_dir(env, seed)
+    recorded_path = folder / RUN_CONFIG
+    if not recorded_path.exists():
+        return
+    try:
+        recorded = EnvConfig.from_dict(json.loads(recorded_path.read_text()).get("env", {}))
+    except (json.JSONDecodeError, TypeError, ValueError) as err:
+        _fail(f"{recorded_path} cannot be read ({err}); delete that folder or choose another --out")
+    if recorded == env:
+        return
+    differing = [name for name in vars(env) if getattr(recorded, name) != getattr(env, name)]
+    if "reward" in differing:
+        differing = [f"reward.{name}" for name in vars(env.reward)
+                     if getattr(recorded.reward, name) != getattr(env.reward, name)] + \
+            [name for name in differing if name != "reward"]
+    what = "resuming it would go on" if resume else "starting here would overwrite it"
+    _fail(f"{folder} holds a run trained on another env ({', '.join(differing)} differ); {what} with a "
+          "different one. Give the same options as that run, or another --out for this one.")
 
 
 def train_curves_command(

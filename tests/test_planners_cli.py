@@ -230,3 +230,24 @@ def test_evaluate_accepts_continuous_viewpoints_and_skips_rlmix_there(tmp_path):
     assert "not defined" in result.skipped["rlmix"]
     bad = CliRunner().invoke(app, ["evaluate", "--episodes", "1", "--viewpoint", "sideways", "-o", str(tmp_path / "e.csv")])
     assert bad.exit_code == 2 and "sideways" in bad.output
+
+
+def test_train_sac_refuses_a_folder_whose_run_learned_on_another_reward(tmp_path):
+    """Two weights of one reward term share a default folder: a second weight must not resume
+    or overwrite the first's run (the weight-300 progress run needs its own --out)."""
+    from dataclasses import asdict
+
+    from robot.env import EnvConfig
+    from robot.files import jsonable
+    from robot.reward import RewardConfig
+
+    run = tmp_path / "seed0"
+    run.mkdir()
+    recorded = EnvConfig(reward=RewardConfig(legibility_progress_weight=100.0))
+    (run / "config.json").write_text(json.dumps({"seed": 0, "env": jsonable(asdict(recorded))}))
+    for extra in (["--resume"], []):
+        result, output = invoke("train", "sac", "--legibility-progress-weight", "300", "--steps", "10",
+                                "--out", str(run), *extra)
+        assert result.exit_code == 1, output
+        assert "reward.legibility_progress_weight" in output and "another --out" in output
+    assert sorted(p.name for p in run.iterdir()) == ["config.json"]
