@@ -267,16 +267,35 @@ def _refuse_another_runs_folder(env: Any, out: Path | None, seed: int, resume: b
         recorded = EnvConfig.from_dict(json.loads(recorded_path.read_text()).get("env", {}))
     except (json.JSONDecodeError, TypeError, ValueError) as err:
         _fail(f"{recorded_path} cannot be read ({err}); delete that folder or choose another --out")
-    if recorded == env:
+    differing = _differing_fields(recorded, env)
+    if not differing:
         return
-    differing = [name for name in vars(env) if getattr(recorded, name) != getattr(env, name)]
-    if "reward" in differing:
-        differing = [f"reward.{name}" for name in vars(env.reward)
-                     if getattr(recorded.reward, name) != getattr(env.reward, name)] + \
-            [name for name in differing if name != "reward"]
     what = "resuming it would go on" if resume else "starting here would overwrite it"
     _fail(f"{folder} holds a run trained on another env ({', '.join(differing)} differ); {what} with a "
           "different one. Give the same options as that run, or another --out for this one.")
+
+
+def _differing_fields(recorded: Any, wanted: Any, prefix: str = "") -> list[str]:
+    """The fields of two (nested) config dataclasses that differ; floats as config.json rounds
+    them (older runs wrote pi as 3.14159) count as equal."""
+    import math
+    from dataclasses import fields, is_dataclass
+
+    def same(a: Any, b: Any) -> bool:
+        if isinstance(a, float) and isinstance(b, float):
+            return math.isclose(a, b, rel_tol=1e-5, abs_tol=1e-9)
+        if isinstance(a, tuple) and isinstance(b, tuple):
+            return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
+        return bool(a == b)
+
+    out: list[str] = []
+    for f in fields(wanted):
+        a, b = getattr(recorded, f.name), getattr(wanted, f.name)
+        if is_dataclass(a) and is_dataclass(b):
+            out += _differing_fields(a, b, f"{prefix}{f.name}.")
+        elif not same(a, b):
+            out.append(prefix + f.name)
+    return out
 
 
 def train_curves_command(

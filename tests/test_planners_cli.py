@@ -251,3 +251,19 @@ def test_train_sac_refuses_a_folder_whose_run_learned_on_another_reward(tmp_path
         assert result.exit_code == 1, output
         assert "reward.legibility_progress_weight" in output and "another --out" in output
     assert sorted(p.name for p in run.iterdir()) == ["config.json"]
+
+
+def test_the_folder_check_reads_configs_as_config_json_rounds_them():
+    """Older runs wrote pi as 3.14159: the same env, not another one; another weight or other
+    dynamics are named by field."""
+    from dataclasses import replace
+
+    from app.cli_planners import _differing_fields
+    from robot.env import EnvConfig
+    from robot.reward import RewardConfig
+
+    assert _differing_fields(replace(EnvConfig.v0(), max_joint_speed=3.14159), EnvConfig.v0()) == []
+    assert _differing_fields(EnvConfig(), EnvConfig.v0()) == ["limits", "version"]
+    assert _differing_fields(EnvConfig(reward=RewardConfig(legibility_weight=4.0)), EnvConfig()) == \
+        ["reward.legibility_weight"]
+    assert _differing_fields(EnvConfig(start_qpos=(0.0,) * 6), EnvConfig()) == ["start_qpos"]
