@@ -5,7 +5,8 @@ The env's ``legibility_progress_weight`` term pays, over an episode, W times
 for SAC"). This script plans held-out scenes (seeds 10000+, as ``legible evaluate``) with several
 planners and prints, per planner and view, the mean equal-timing legibility to the goal, the mean
 progress integral up to the first arrival, the mean path length, and the correlation of the two
-figures over every path (the docs quote 0.98 over 240 paths: six planners, 20 scenes, two views).
+figures over every path (docs/planners.md quotes 0.973 over 238 paths: six planners, 20 scenes,
+two views, two paths that cannot be played in 2.4 s left out).
 
     .venv/bin/python bench/bench_reward_proxy.py [--episodes 20] [-p expert -p sac ...]
 """
