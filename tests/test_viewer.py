@@ -385,3 +385,17 @@ def test_legible_view_listens_on_loopback_and_stops_cleanly_on_sigterm():
         proc.kill()
     assert proc.returncode == 0, output + rest
     assert "viewer stopped" in rest
+
+
+def test_a_viewpoint_refusal_explains_the_planner_not_its_limits_wrapper():
+    """RL-Mix from a custom viewpoint: the refusal names the viewpoints it plans for and quotes
+    RL-Mix's own description (make_planner wraps it in WithinLimits); any viewpoint is fine
+    for a planner without ``supports``."""
+    from app.viewer.jobs import viewpoint_refusal
+    from planners.base import make_planner
+
+    message = viewpoint_refusal(make_planner("rlmix"), "rlmix", Viewpoint(-45.0, 30.0))
+    assert message is not None and "side and top" in message
+    assert "told the other viewpoint" in message and "retimed" not in message
+    assert viewpoint_refusal(make_planner("rlmix"), "rlmix", Viewpoint.preset("top")) is None
+    assert viewpoint_refusal(make_planner("straight"), "straight", Viewpoint(-45.0, 30.0)) is None

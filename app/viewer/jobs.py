@@ -16,6 +16,7 @@ from app.viewer.clips import save_clip as render_viewer_clip
 from app.viewer.gui import NO_COMPARE, VIEWPOINTS
 from app.viewer.motion import StreamedStates
 from app.viewer.planning import Pacer, PlannerLoadError, PlanningCancelled, plan_streaming
+from planners.base import supports
 from robot.scenario import Scenario
 from robot.trajectory import Trajectory
 from robot.viewpoint import Viewpoint
@@ -30,11 +31,11 @@ def viewpoint_refusal(planner, name: str, viewpoint: Viewpoint) -> str | None:
     """Why ``planner`` cannot plan for ``viewpoint``, in words (None if it can). A planner
     that plans only for some viewpoints says so with ``supports(viewpoint)`` (RL-Mix: it is
     told the opposite preset, and only the presets have one)."""
-    supports = getattr(planner, "supports", None)
-    if supports is None or supports(viewpoint):
+    if supports(planner, viewpoint):
         return None
-    presets = [p for p in PRESETS if supports(Viewpoint.preset(p))]
-    doc = (inspect.getdoc(type(planner)) or "").split("\n\n")[0].replace("\n", " ")
+    presets = [p for p in PRESETS if supports(planner, Viewpoint.preset(p))]
+    # The planner's own class, not make_planner's WithinLimits wrapper around it.
+    doc = (inspect.getdoc(type(getattr(planner, "planner", planner))) or "").split("\n\n")[0].replace("\n", " ")
     only = f" It plans only for the {' and '.join(presets)} viewpoints." if presets else ""
     choose = f"Choose {' or '.join(presets)} as the viewpoint, or another planner." if presets else "Choose another planner."
     where = viewpoint.label if viewpoint.name in PRESETS else f"a custom viewpoint ({viewpoint.label})"
