@@ -198,7 +198,8 @@ def train_bc_command(
 
 def train_sac_command(
     seed: int = typer.Option(0, help="the run's seed (default folder data/sac-v1/seedN; with the options below "
-                                   "data/sac-legible/, data/sac-legible-progress/, data/sac-continuous/ or data/sac/ for v0)"),
+                                   "data/sac-legible/, data/sac-legible-score/ (see --legibility-progress-rule), "
+                                   "data/sac-continuous/ or data/sac/ for v0)"),
     steps: int | None = typer.Option(None, help="environment steps in total (default train_sac's: 200,000)"),
     out: Path | None = typer.Option(None, "--out", "-o", help="output folder (default: data/<kind>/seedN, see --seed)"),
     resume: bool = typer.Option(False, help="continue from the checkpoint in the output folder"),
@@ -212,7 +213,10 @@ def train_sac_command(
     env_version: str = typer.Option("v1", help="v1 (the real arm's speed limits enforced) or v0 (motor model only)"),
     legibility_weight: float | None = typer.Option(None, help="weight of the legibility reward term (0 = Eq. 1 as published)"),
     legibility_progress_weight: float | None = typer.Option(
-        None, help="weight of the legibility term paid per unit of progress (robot.reward; folder data/sac-legible-progress/)"),
+        None, help="weight of the legibility term paid per unit of progress (robot.reward)"),
+    legibility_progress_rule: str | None = typer.Option(
+        None, help="how that term pays a step: score (default; folder data/sac-legible-score/), trapezoid "
+                   "(data/sac-legible-trapezoid/) or end (the first rule; data/sac-legible-progress/)"),
     continuous_views: bool = typer.Option(False, help="train on viewpoints drawn over azimuth and elevation "
                                                       "(robot.viewpoint.ViewpointRange) instead of side and top"),
 ) -> None:
@@ -220,7 +224,7 @@ def train_sac_command(
     from dataclasses import replace
 
     try:
-        from planners.sac import SACConfig, train_sac
+        from planners.sac import RunFolderError, SACConfig, train_sac
         from robot.env import EnvConfig
         from robot.reward import RewardConfig
         from robot.scenario import ScenarioSampling
@@ -234,9 +238,12 @@ def train_sac_command(
         env_options = _given(torque_scale=torque_scale, start_noise=start_noise)
         if max_joint_speed is not None:
             env_options["max_joint_speed"] = max_joint_speed if max_joint_speed > 0 else None
+        if legibility_progress_rule is not None and not legibility_progress_weight:
+            raise ValueError("--legibility-progress-rule needs --legibility-progress-weight (the term is off without it)")
         if legibility_weight is not None or legibility_progress_weight is not None:
             env_options["reward"] = RewardConfig(**_given(legibility_weight=legibility_weight,
-                                                          legibility_progress_weight=legibility_progress_weight))
+                                                          legibility_progress_weight=legibility_progress_weight,
+                                                          legibility_progress_rule=legibility_progress_rule))
         if continuous_views:
             env_options["sampling"] = ScenarioSampling(viewpoint_range=ViewpointRange())
         config = replace(SACConfig(), env=make(**env_options),
@@ -244,58 +251,11 @@ def train_sac_command(
                                   buffer_size=buffer_size))
     except ValueError as err:
         raise typer.BadParameter(str(err)) from None
-    _refuse_another_runs_folder(config.env, out, seed, resume)
-    path = train_sac(seed=seed, out_dir=out, resume=resume, config=config, **_given(steps=steps))
-    console.print(f"[green]wrote[/] {path}")
-
-
-def _refuse_another_runs_folder(env: Any, out: Path | None, seed: int, resume: bool) -> None:
-    """Stop before a training writes into a folder whose run learned on another env: its default
-    folder follows the kind of run (reward terms, dynamics, viewpoint sampling), not the
-    weights, so ``--legibility-progress-weight 300`` would otherwise resume (or overwrite) the
-    weight-100 run in data/sac-legible-progress/."""
-    import json
-
-    from planners.sac import RUN_CONFIG, default_run_dir
-    from robot.env import EnvConfig
-
-    folder = out if out is not None else default_run_dir(env, seed)
-    recorded_path = folder / RUN_CONFIG
-    if not recorded_path.exists():
-        return
     try:
-        recorded = EnvConfig.from_dict(json.loads(recorded_path.read_text()).get("env", {}))
-    except (json.JSONDecodeError, TypeError, ValueError) as err:
-        _fail(f"{recorded_path} cannot be read ({err}); delete that folder or choose another --out")
-    differing = _differing_fields(recorded, env)
-    if not differing:
-        return
-    what = "resuming it would go on" if resume else "starting here would overwrite it"
-    _fail(f"{folder} holds a run trained on another env ({', '.join(differing)} differ); {what} with a "
-          "different one. Give the same options as that run, or another --out for this one.")
-
-
-def _differing_fields(recorded: Any, wanted: Any, prefix: str = "") -> list[str]:
-    """The fields of two (nested) config dataclasses that differ; floats as config.json rounds
-    them (older runs wrote pi as 3.14159) count as equal."""
-    import math
-    from dataclasses import fields, is_dataclass
-
-    def same(a: Any, b: Any) -> bool:
-        if isinstance(a, float) and isinstance(b, float):
-            return math.isclose(a, b, rel_tol=1e-5, abs_tol=1e-9)
-        if isinstance(a, tuple) and isinstance(b, tuple):
-            return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
-        return bool(a == b)
-
-    out: list[str] = []
-    for f in fields(wanted):
-        a, b = getattr(recorded, f.name), getattr(wanted, f.name)
-        if is_dataclass(a) and is_dataclass(b):
-            out += _differing_fields(a, b, f"{prefix}{f.name}.")
-        elif not same(a, b):
-            out.append(prefix + f.name)
-    return out
+        path = train_sac(seed=seed, out_dir=out, resume=resume, config=config, **_given(steps=steps))
+    except RunFolderError as err:  # the folder holds another env's run: nothing was written
+        _fail(str(err))
+    console.print(f"[green]wrote[/] {path}")
 
 
 def train_curves_command(

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planners.sac import DATA, run_env_config
+from planners.sac_runs import DATA, describe_training, recorded_env, run_env_config
 
 DEFAULT_CURVES_ROOT = DATA / "sac-v1"  # the shipped runs of the paper's `sac`: seed*/curve.csv
 
@@ -23,11 +23,13 @@ def load_curves(root: Path = DEFAULT_CURVES_ROOT) -> dict[str, list[dict[str, fl
 
 
 def learning_curves_title(root: Path, curves: dict[str, list[dict[str, float]]]) -> str:
-    """The figure's title: the env the runs under ``root`` trained on (each run's config.json),
-    the seed count, and how far every seed got where some stopped early."""
+    """The figure's title: the env the runs under ``root`` trained on and what they were rewarded
+    for (each run's config.json), the seed count, and how far every seed got where some stopped
+    early."""
     env_ids = sorted({run_env_config(root / run).env_id for run in curves})
+    trainings = sorted({describe_training(recorded_env(root / run) or run_env_config(root / run)) for run in curves})
     steps, _, _, counts = aggregate(curves, "mean_return")  # every column shares the steps and counts
-    title = f"SAC on {' and '.join(env_ids)}, mean ± SD over {len(curves)} seed(s)"
+    title = f"SAC on {' and '.join(env_ids)} ({'; '.join(trainings)}), mean ± SD over {len(curves)} seed(s)"
     if counts.min() < len(curves):  # a seed that stopped early (resume it to fill the curve)
         last_full = int(steps[np.flatnonzero(counts == len(curves))[-1]]) if (counts == len(curves)).any() else 0
         title += f"\n(all {len(curves)} up to {last_full // 1000}K steps, fewer beyond)"

@@ -18,30 +18,35 @@ from pathlib import Path
 
 import numpy as np
 
+from planners.sac_runs import (  # noqa: F401 (RUN_FOLDERS, RUN_CONFIG, ...: where callers have found them)
+    DATA,
+    DYNAMICS_KEYS,
+    RUN_CONFIG,
+    RUN_FOLDERS,
+    RunFolderError,
+    check_run_folder,
+    default_run_dir,
+    run_env_config,
+    run_kind,
+)
 from robot.env import EnvConfig, LegibleReachEnv
 from robot.files import jsonable
-from robot.paths import shipped
 from robot.rollout import rollout
 from robot.scenario import Scenario
 from robot.trajectory import Trajectory
 from robot.viewpoint import Viewpoint, has_opposite, opposite
 
-DATA = shipped("data")
-# Where each kind of run lives (data/<folder>/seedN): Eq. 1 on LegibleReach-v1 (the paper's `sac`
-# within the real arm's limits), on v0 (the motor model only: the earlier sessions' shipped runs),
-# with the legibility reward term (per step; per unit of progress), and on continuous viewpoints.
-RUN_FOLDERS = {"v1": "sac-v1", "v0": "sac", "legible": "sac-legible", "legible-progress": "sac-legible-progress",
-               "continuous": "sac-continuous"}
 DEFAULT_POLICY = DATA / RUN_FOLDERS["v1"] / "seed0" / "policy.zip"
 LEGIBLE_POLICY = DATA / RUN_FOLDERS["legible"] / "seed0" / "policy.zip"
 LEGIBLE_TRAIN_HINT = "legible train sac --seed 0 --legibility-weight 4"
 PROGRESS_POLICY = DATA / RUN_FOLDERS["legible-progress"] / "seed0" / "policy.zip"
-PROGRESS_TRAIN_HINT = "legible train sac --seed 0 --legibility-progress-weight 100"
+PROGRESS_TRAIN_HINT = "legible train sac --seed 0 --legibility-progress-weight 100 --legibility-progress-rule end"
+SCORE_POLICY = DATA / RUN_FOLDERS["legible-progress-score"] / "seed0" / "policy.zip"
+SCORE_TRAIN_HINT = "legible train sac --seed 0 --legibility-progress-weight 150"
 CONTINUOUS_POLICY = DATA / RUN_FOLDERS["continuous"] / "seed0" / "policy.zip"
 CONTINUOUS_TRAIN_HINT = "legible train sac --seed 0 --continuous-views"
 CURVE_COLUMNS = ["timesteps", "wall_minutes", "mean_return", "success_rate", "success_rate_10cm",
                  "median_final_distance", "success_rate_side", "success_rate_top"]
-RUN_CONFIG = "config.json"  # in each run's folder: what it was trained with (train_sac)
 EVAL_SEED_BASE = 1_000_000  # evaluation scenarios never coincide with training resets
 
 
@@ -149,22 +154,6 @@ def save_checkpoint(model, out_dir: Path, buffer_path: Path) -> None:
     buffer_path.with_suffix(".tmp.pkl").replace(buffer_path)
 
 
-def run_kind(env: EnvConfig) -> str:
-    """Which RUN_FOLDERS entry a run on ``env`` belongs to."""
-    if env.sampling.viewpoint_range is not None:
-        return "continuous"
-    if env.reward.legibility_progress_weight:
-        return "legible-progress"
-    if env.reward.legibility_weight:
-        return "legible"
-    return env.version
-
-
-def default_run_dir(env: EnvConfig, seed: int) -> Path:
-    """data/<RUN_FOLDERS[kind]>/seedN: runs of different kinds never share a folder."""
-    return DATA / RUN_FOLDERS[run_kind(env)] / f"seed{seed}"
-
-
 def refill_replay_buffer(model, steps: int) -> None:
     """Fill ``model``'s (empty) replay buffer with ``steps`` transitions of its own stochastic
     policy, as training would collect them, and count them as training steps. Updating a trained
@@ -184,7 +173,9 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
               config: SACConfig = SACConfig(), progress_bar: bool = True) -> Path:
     """Train SAC for ``steps`` environment steps in total (a resumed run continues to that
     total). Writes ``policy.zip`` (final), ``checkpoint.zip``, ``curve.csv`` and ``config.json``
-    into ``out_dir`` (default ``default_run_dir``: data/sac-v1/seedN for Eq. 1 on v1); returns the policy path."""
+    into ``out_dir`` (default ``default_run_dir``: data/sac-v1/seedN for Eq. 1 on v1); returns the policy path.
+    Raises ``RunFolderError`` (before anything is written) when ``out_dir`` holds a run trained on
+    another env."""
     import json
 
     from stable_baselines3 import SAC
@@ -192,6 +183,7 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
 
     _configure_torch(config.torch_threads)
     out_dir = Path(out_dir) if out_dir else default_run_dir(config.env, seed)
+    check_run_folder(config.env, out_dir, resume)
     out_dir.mkdir(parents=True, exist_ok=True)
     buffer_path = out_dir / "replay_buffer.pkl"  # large; git-ignored, kept for --resume
     curve_path = out_dir / "curve.csv"
@@ -264,31 +256,10 @@ def load_policy(path: str | Path = DEFAULT_POLICY, train_hint: str = TRAIN_HINT)
         raise ValueError(f"SAC policy {path} is corrupt ({err}); retrain with `{train_hint}`") from err
 
 
-# The env settings a policy's behaviour depends on; sampling and reward only shape training.
-DYNAMICS_KEYS = ("version", "frame_skip", "max_steps", "gravity_compensation", "velocity_scale", "torque_scale",
-                 "max_joint_speed", "start_qpos", "limits", "limit_margin")
-
-
 def policy_env_config(policy_path: str | Path) -> EnvConfig:
     """The env a policy was trained in, read from the ``config.json`` that ``train_sac`` writes
     beside it, so that a policy always runs on the dynamics it learned."""
     return run_env_config(Path(policy_path).parent)
-
-
-def run_env_config(run_dir: str | Path) -> EnvConfig:
-    """The env a training run (``policy.zip``, ``curve.csv``, ...) used, from its
-    ``config.json``. A run without one gets the current env; a config that names no
-    ``version`` was trained on ``LegibleReach-v0`` (``EnvConfig.from_dict``)."""
-    import json
-
-    config_path = Path(run_dir) / RUN_CONFIG
-    if not config_path.exists():
-        return EnvConfig()
-    try:
-        env = json.loads(config_path.read_text()).get("env", {})
-    except json.JSONDecodeError as err:
-        raise ValueError(f"{config_path} is not valid JSON ({err}); retrain or delete it") from err
-    return EnvConfig.from_dict({key: env[key] for key in DYNAMICS_KEYS if key in env})
 
 
 def tell_viewpoint(observation: np.ndarray, viewpoint: Viewpoint) -> np.ndarray:
@@ -363,7 +334,8 @@ class RLMixLegiblePlanner(RLMixPlanner):
 
 class SACLegibleProgressPlanner(SACPlanner):
     """SAC trained with the legibility term paid per unit of progress beside Eq. 1 (beyond the
-    paper, ``RewardConfig.legibility_progress_weight``), on LegibleReach-v1."""
+    paper, ``RewardConfig.legibility_progress_weight``), by the term's first rule (``"end"``: the
+    belief at each step's end, progress weighted uniformly), on LegibleReach-v1."""
 
     name = "sac-progress"
     default_policy = PROGRESS_POLICY
@@ -376,6 +348,24 @@ class RLMixLegibleProgressPlanner(RLMixPlanner):
     name = "rlmix-progress"
     default_policy = PROGRESS_POLICY
     train_hint = PROGRESS_TRAIN_HINT
+
+
+class SACScorePlanner(SACPlanner):
+    """SAC trained with the progress legibility term under its default rule (``"score"``: the
+    belief averaged over each step, progress weighted as legibility under equal timing weights
+    it; weight 150) beside Eq. 1, on LegibleReach-v1 (beyond the paper)."""
+
+    name = "sac-score"
+    default_policy = SCORE_POLICY
+    train_hint = SCORE_TRAIN_HINT
+
+
+class RLMixScorePlanner(RLMixPlanner):
+    """``sac-score``'s ablation: told the other viewpoint."""
+
+    name = "rlmix-score"
+    default_policy = SCORE_POLICY
+    train_hint = SCORE_TRAIN_HINT
 
 
 class SACContinuousPlanner(SACPlanner):

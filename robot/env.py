@@ -45,11 +45,15 @@ observer's Dragan posterior in the viewpoint's plane (``info["goal_belief"]``):
 ``info`` key                    term                                         weight
 ==============================  ===========================================  =====================
 ``reward_legibility``           w * (P - 0.5), every step                    ``legibility_weight``
-``reward_legibility_progress``  W * (P - 0.5) * new progress towards the     ``legibility_progress_weight``
-                                goal (``info["progress"]``: the drop of
-                                d_goal / d_goal(start) below its smallest
-                                value so far, 0 when not closer than ever)
+``reward_legibility_progress``  W * (P_paid - 0.5) * new progress towards   ``legibility_progress_weight``
+                                the goal (``info["progress"]``: the step's
+                                share of the progress measure M, 0 when not
+                                closer than ever; ``robot.reward``)
 ==============================  ===========================================  =====================
+
+How the progress term pays a step is ``RewardConfig.legibility_progress_rule``: by default at the
+mean of the beliefs at the step's two ends, with the progress weighted as legibility under equal
+timing weights it (early progress counts most); ``"end"`` is the first rule, kept for its runs.
 
 Episodes are truncated after ``max_steps``; with ``terminate_on_success`` they end on success.
 
@@ -81,7 +85,7 @@ from gymnasium import spaces
 from robot.legibility import goal_probabilities
 from robot.limits import XARM6_LIMITS, ArmLimits
 from robot.model import EFFORT_LIMITS, START_QPOS, forward_kinematics, joint_limits, load_model, rotation_angle
-from robot.reward import RewardConfig, reward_from_quantities
+from robot.reward import RewardConfig, progress_payment, reward_from_quantities
 from robot.scenario import Scenario, ScenarioSampling, sample_scenario
 from robot.trajectory import PAPER_SUCCESS_TOLERANCE, SUCCESS_TOLERANCE
 from robot.viewpoint import Viewpoint
@@ -131,7 +135,12 @@ class EnvConfig:
         """The config written as ``data`` (``asdict``, as a ``config.json`` holds it; lists are
         read back as tuples). Fields left out take their defaults, except the version: a config
         that names none was written before v1 and means ``LegibleReach-v0``, and one with no
-        ``max_joint_speed`` either predates the motor model (ideal torque sources)."""
+        ``max_joint_speed`` either predates the motor model (ideal torque sources). A reward with
+        the progress term on and no ``legibility_progress_rule`` was trained with the first rule,
+        ``"end"``."""
+        reward = data.get("reward")
+        if isinstance(reward, dict) and reward.get("legibility_progress_weight") and "legibility_progress_rule" not in reward:
+            data = {**data, "reward": {**reward, "legibility_progress_rule": "end"}}
         if "version" not in data:
             return cls.v0(**{"max_joint_speed": None, **data})
         return cls(**data)
@@ -261,6 +270,7 @@ class LegibleReachEnv(gym.Env):
         # The progress term's rho = d_goal / d_goal(start), and its smallest value so far.
         self._start_d_goal = max(float(np.linalg.norm(self._goal - self.data.site_xpos[self._tip_site])), 1e-6)
         self._best_remaining = 1.0
+        self._last_belief = 0.5  # the observer's belief before the tool tip has moved
         self._objects_view = self.scenario.viewpoint.project(np.array([self._goal, self._distraction]))
         return self._observe()
 
@@ -344,16 +354,19 @@ class LegibleReachEnv(gym.Env):
         obs[31:33] = offset
         d_goal = math.sqrt(float(to_goal @ to_goal))
         reward = self.config.reward
-        belief = progress = None
+        belief = progress = paid = None
         if reward.needs_goal_belief:
             path = np.stack([self._start_tip_view, self._viewpoint.project(tip)])
             belief = float(goal_probabilities(path, self._objects_view, reward.legibility_rationality)[1, 0])
         if reward.legibility_progress_weight:
-            remaining = d_goal / self._start_d_goal
-            progress = max(0.0, self._best_remaining - remaining)
-            self._best_remaining = min(self._best_remaining, remaining)
+            best = min(self._best_remaining, d_goal / self._start_d_goal)
+            paid, progress = progress_payment(reward.legibility_progress_rule, self._last_belief, belief,
+                                              self._best_remaining, best)
+            paid, progress = float(paid), float(progress)
+            self._best_remaining, self._last_belief = best, belief
         info = reward_from_quantities(d_goal, math.hypot(offset[0], offset[1]),
-                                      rotation_angle(quat, self._goal_quat), float(tip[2]), reward, belief, progress)
+                                      rotation_angle(quat, self._goal_quat), float(tip[2]), reward, belief, progress,
+                                      paid)
         info["is_success"] = d_goal <= self.config.success_tolerance
         info["is_success_10cm"] = d_goal <= self.config.paper_success_tolerance
         info["time"] = self._steps * self._dt

@@ -21,22 +21,40 @@ way, and the policy trades legible detours for early arrival.
 A second option, paid per unit of progress instead of per step (``legibility_progress_weight``,
 0 by default):
 
-    r_prog = W * (P(G* | S -> Q) - 0.5) * max(0, rho_best - rho),   rho = d_goal / d_goal(S)
+    r_prog = W * (P_paid - 0.5) * (M(1 - rho_best') - M(1 - rho_best)),   rho = d_goal / d_goal(S)
 
-with rho_best the smallest rho before this step (rho_best is then lowered to rho). Summed over an
-episode it is W times the integral of (P - 0.5) over the progress towards the goal, each stretch of
-progress paid once, at the belief the observer holds when the tool tip first makes it: a function
-of the path's geometry and not of its speed (arriving faster earns nothing more, a path that moves
-back and forth earns nothing for coming back), which is what legibility under equal timing
-measures (its correlation with the equal-timing legibility to the goal is 0.98 over 240
-held-out paths: six planners, 20 scenes, side and top). Progress made where the observer leans towards the distraction (P < 0.5)
-costs reward. Every term is returned by name so the env can put it in ``info`` (as Gymnasium's
+with rho_best the smallest rho before this step and rho_best' = min(rho_best, rho) after it. Each
+stretch of progress towards the goal is paid once (a path that moves back and forth earns nothing
+for coming back) and time spent at the goal earns nothing, so the term's sum over an episode is a
+function of the path's geometry and not of its speed: W times the integral of (P - 0.5) dM over
+the progress. ``legibility_progress_rule`` says how (``PROGRESS_RULES``):
+
+* ``"score"`` (the default): the belief, taken as linear in the progress over each step, is
+  integrated against M (``progress_payment``), and M is the share of the legibility score's weight f(t) = T - t that equal
+  timing (``robot.timing.equal_timing``: minimum-jerk progress along the path) puts on the first
+  sigma of the path: M(sigma) = 2 tau - tau^2 with sigma = 10 tau^3 - 15 tau^4 + 6 tau^5. The first
+  tenth of the progress carries 43% of the weight, the first half 75%, as in the score, where the
+  slow start of the time law and the falling f(t) make the early direction count most.
+* ``"trapezoid"``: M(sigma) = sigma (progress weighted uniformly), which makes P_paid the mean of
+  the beliefs at the step's two ends.
+* ``"end"``: the belief at the step's end, M(sigma) = sigma: session 6's rule, kept for the runs
+  trained with it (a config.json with the term on and no rule means it, ``EnvConfig.from_dict``).
+  A long (fast) step is paid at the higher belief it ends with, so it still pays a little for
+  speed (about 1.5 of return at W = 100 on held-out paths).
+
+``bench/bench_reward_proxy.py`` measures how well each rule's integral stands for legibility to
+the goal under equal timing (docs/planners.md). Progress made where the observer leans towards
+the distraction (P < 0.5) costs reward. Every term is returned by name so the env can put it in ``info`` (as Gymnasium's
 MuJoCo envs and MuJoCo Playground do).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import numpy as np
+
+PROGRESS_RULES = ("score", "trapezoid", "end")
 
 
 @dataclass(frozen=True)
@@ -49,11 +67,15 @@ class RewardConfig:
     table_height: float = 0.0  # beta_2, metres
     legibility_weight: float = 0.0  # beyond the paper; 0 = Eq. 1 as published
     legibility_progress_weight: float = 0.0  # beyond the paper; W of r_prog (0 = off)
+    legibility_progress_rule: str = "score"  # how r_prog pays a step (PROGRESS_RULES)
     legibility_rationality: float = 20.0  # the observer's beta, 1/m (LegibilityConfig's default)
 
     def __post_init__(self) -> None:
         if self.legibility_weight < 0 or self.legibility_progress_weight < 0:
             raise ValueError("the legibility weights must be >= 0 (0 = the term is off)")
+        if self.legibility_progress_rule not in PROGRESS_RULES:
+            raise ValueError(f"legibility_progress_rule must be one of {', '.join(PROGRESS_RULES)}, "
+                             f"got {self.legibility_progress_rule!r}")
         if self.legibility_rationality <= 0:
             raise ValueError(f"legibility_rationality must be positive, got {self.legibility_rationality}")
 
@@ -63,6 +85,66 @@ class RewardConfig:
         return bool(self.legibility_weight or self.legibility_progress_weight)
 
 
+# Equal timing's minimum-jerk progress sigma(tau) on a fine grid of the time fraction tau (to
+# invert it), the score's weight on [0, tau] (the integral of 2 (1 - t) dt: f(t) = T - t,
+# normalised), and that weight's own integral over sigma (in closed form, for the quadrature).
+_TAU = np.linspace(0.0, 1.0, 4001)
+_SIGMA = 10 * _TAU**3 - 15 * _TAU**4 + 6 * _TAU**5
+
+
+def _time_fraction(done):
+    """tau with minimum_jerk(tau) = ``done``: interpolated, then refined by Newton's method."""
+    tau = np.interp(done, _SIGMA, _TAU)
+    for _ in range(3):
+        slope = np.maximum(30 * tau**2 - 60 * tau**3 + 30 * tau**4, 1e-12)
+        tau = np.clip(tau - (10 * tau**3 - 15 * tau**4 + 6 * tau**5 - done) / slope, 0.0, 1.0)
+    return tau
+
+
+def progress_measure(done, rule: str = "score"):
+    """M(sigma): the weight a progress rule gives the first ``done`` (sigma, in [0, 1]) of the
+    progress towards the goal; M(0) = 0, M(1) = 1. Works on floats and arrays."""
+    done = np.clip(done, 0.0, 1.0)
+    if rule == "score":
+        tau = _time_fraction(done)
+        return 2 * tau - tau**2
+    if rule in ("trapezoid", "end"):
+        return done
+    raise ValueError(f"unknown progress rule {rule!r}; one of {', '.join(PROGRESS_RULES)}")
+
+
+def _measure_integral(done, rule: str):
+    """The integral of M over [0, ``done``] (d sigma)."""
+    done = np.clip(done, 0.0, 1.0)
+    if rule == "score":  # M(tau) sigma'(tau) = 60 tau^3 - 150 tau^4 + 120 tau^5 - 30 tau^6
+        tau = _time_fraction(done)
+        return 15 * tau**4 - 30 * tau**5 + 20 * tau**6 - 30 / 7 * tau**7
+    return 0.5 * done**2
+
+
+def progress_payment(rule: str, belief_before, belief_after, best_before, best_after):
+    """(the belief a step's progress is paid at, the progress measure it makes) for a step whose
+    smallest rho so far goes from ``best_before`` to ``best_after`` while the observer's belief goes
+    from ``belief_before`` to ``belief_after`` (floats or arrays, one entry per step).
+
+    ``"end"`` pays at ``belief_after``. The other rules take the belief as linear in the progress
+    over the step and integrate it against M exactly: the trapezoidal rule where M is uniform,
+    and, for ``"score"``, close to ``belief_before`` on the steep first stretch, so that one long
+    (fast) first step is not paid at the belief it ends with for progress M counts as early."""
+    before, after = np.asarray(belief_before, float), np.asarray(belief_after, float)
+    done_before, done_after = 1.0 - np.asarray(best_before, float), 1.0 - np.asarray(best_after, float)
+    made = np.maximum(progress_measure(done_after, rule) - progress_measure(done_before, rule), 0.0)
+    if rule == "end":
+        return after, made
+    width = done_after - done_before
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # The share of the step's measure that lies towards its end: the weight of belief_after.
+        towards_end = (progress_measure(done_after, rule) * width
+                       - (_measure_integral(done_after, rule) - _measure_integral(done_before, rule))) / (width * made)
+    towards_end = np.where((width > 1e-12) & (made > 0), np.clip(towards_end, 0.0, 1.0), 0.5)
+    return before + towards_end * (after - before), made
+
+
 def indicator_penalty(x: float, threshold: float) -> float:
     """g(x, y) of Eq. 2: -1 when x <= y, else 0."""
     return -1.0 if x <= threshold else 0.0
@@ -70,10 +152,11 @@ def indicator_penalty(x: float, threshold: float) -> float:
 
 def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, height: float,
                            config: RewardConfig = RewardConfig(), goal_belief: float | None = None,
-                           progress: float | None = None) -> dict[str, float]:
+                           progress: float | None = None, progress_belief: float | None = None) -> dict[str, float]:
     """Eq. 1 from its four raw quantities (the env computes them once per step and shares
     them with the observation), plus the legibility terms from the observer's ``goal_belief``
-    when their weights are set; ``progress`` is this step's max(0, rho_best - rho)."""
+    when their weights are set; ``progress`` is the progress measure this step makes and
+    ``progress_belief`` the belief it is paid at (``progress_payment``; ``goal_belief`` if None)."""
     reward_goal = -config.goal_weight * d_goal
     reward_distraction = config.distraction_weight * indicator_penalty(d_distract, config.distraction_radius)
     reward_rotation = -config.rotation_weight * e_rot
@@ -92,8 +175,9 @@ def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, heigh
         if goal_belief is None or progress is None:
             raise ValueError("the progress legibility term needs the observer's goal belief and the step's progress")
         if progress < 0:
-            raise ValueError(f"progress is max(0, rho_best - rho) and cannot be negative, got {progress}")
-        terms["reward_legibility_progress"] = config.legibility_progress_weight * (goal_belief - 0.5) * progress
+            raise ValueError(f"a step's progress cannot be negative, got {progress}")
+        paid = goal_belief if progress_belief is None else progress_belief
+        terms["reward_legibility_progress"] = config.legibility_progress_weight * (paid - 0.5) * progress
     return {
         **terms,
         "reward": sum(terms.values()),

@@ -318,10 +318,10 @@ def test_rollout_streams_every_state_to_on_step():
 
 
 def test_progress_legibility_term_pays_each_stretch_of_progress_once():
-    """r_prog = W (P - 0.5) max(0, rho_best - rho): by hand on the function, and in the env on
-    a path that goes towards the goal, back, and towards it again (the way back and the second
-    way out earn nothing until the tool tip is closer than ever)."""
-    config = RewardConfig(legibility_progress_weight=10.0)
+    """The first rule ("end"): r_prog = W (P - 0.5) max(0, rho_best - rho), by hand on the
+    function, and in the env on a path that goes towards the goal, back, and towards it again
+    (the way back and the second way out earn nothing until the tool tip is closer than ever)."""
+    config = RewardConfig(legibility_progress_weight=10.0, legibility_progress_rule="end")
     terms = reward_from_quantities(0.2, 0.3, 0.0, 0.1, config, goal_belief=0.8, progress=0.05)
     assert terms["reward_legibility_progress"] == pytest.approx(10 * 0.3 * 0.05)
     assert terms["reward"] == pytest.approx(-6 * 0.2 + 10 * 0.3 * 0.05)
@@ -359,6 +359,53 @@ def test_progress_legibility_term_pays_each_stretch_of_progress_once():
     assert max(way_back) == 0.0
     total = sum(i["progress"] for i in seen)
     assert total == pytest.approx(1 - d.min() / start_d)
+
+
+def test_the_score_rule_pays_progress_weighted_as_the_score_weights_it():
+    """The default rule weights progress by M, the legibility score's weight under equal timing
+    (M(0.1) = 0.43, M(0.5) = 0.75, M(1) = 1), and pays each step at a belief between the beliefs
+    at its two ends (nearer the first on the steep first stretch); out, back and out again pays
+    only the progress beyond the best so far."""
+    from robot.reward import progress_measure, progress_payment
+
+    assert RewardConfig().legibility_progress_rule == "score"
+    assert progress_measure(np.array([0.0, 0.1, 0.5, 1.0])) == pytest.approx([0.0, 0.4324, 0.75, 1.0], abs=1e-3)
+    assert np.all(np.diff(progress_measure(np.linspace(0, 1, 101))) > 0)
+    assert progress_measure(0.3, "trapezoid") == pytest.approx(0.3)
+    assert progress_payment("trapezoid", 0.5, 0.7, 1.0, 0.9)[0] == pytest.approx(0.6)  # the mean belief
+    assert progress_payment("end", 0.5, 0.7, 1.0, 0.9)[0] == pytest.approx(0.7)
+    first_step = progress_payment("score", 0.5, 0.7, 1.0, 0.9)
+    assert 0.5 < first_step[0] < 0.56 and first_step[1] == pytest.approx(0.4324, abs=1e-3)
+    with pytest.raises(ValueError, match="legibility_progress_rule"):
+        RewardConfig(legibility_progress_weight=1.0, legibility_progress_rule="middle")
+
+    env = LegibleReachEnv(control_mode="position", reward=RewardConfig(legibility_progress_weight=10.0))
+    scenario = Scenario.on_the_way("top")
+    _, info = env.reset(options={"scenario": scenario})
+    start_d, start_q, start_tip = info["d_goal"], env.data.qpos[:6].copy(), env.tool_tip()[0]
+    target, _ = InverseKinematics().solve(0.5 * (start_tip + np.asarray(scenario.goal)), env.tool_tip()[1], start_q)
+    seen = [env.step(q)[4] for q in [target] * 15 + [start_q] * 15 + [target] * 15]
+    beliefs = np.array([0.5] + [i["goal_belief"] for i in seen])
+    best = np.minimum.accumulate(np.concatenate([[start_d], [i["d_goal"] for i in seen]])) / start_d
+    made = progress_measure(1 - best[1:]) - progress_measure(1 - best[:-1])
+    np.testing.assert_allclose([i["progress"] for i in seen], made, atol=1e-12)
+    paid, _ = progress_payment("score", beliefs[:-1], beliefs[1:], best[:-1], best[1:])
+    low, high = np.minimum(beliefs[:-1], beliefs[1:]), np.maximum(beliefs[:-1], beliefs[1:])
+    assert np.all((paid >= low - 1e-12) & (paid <= high + 1e-12))
+    np.testing.assert_allclose([i["reward_legibility_progress"] for i in seen], 10 * (paid - 0.5) * made, atol=1e-12)
+    assert max(i["progress"] for i in seen[15:30]) == 0.0
+    assert sum(i["progress"] for i in seen) == pytest.approx(progress_measure(1 - best.min()))
+
+
+def test_a_config_json_with_the_progress_term_and_no_rule_means_the_first_rule():
+    """Runs trained before the rule existed recorded only the weight: they were paid by "end",
+    and the run-folder check must see that (a config without the term keeps the default)."""
+    recorded = jsonable(asdict(EnvConfig(reward=RewardConfig(legibility_progress_weight=100.0))))
+    del recorded["reward"]["legibility_progress_rule"]
+    assert EnvConfig.from_dict(recorded).reward.legibility_progress_rule == "end"
+    plain = jsonable(asdict(EnvConfig()))
+    del plain["reward"]["legibility_progress_rule"]
+    assert EnvConfig.from_dict(plain).reward.legibility_progress_rule == "score"
 
 
 def test_the_progress_record_restarts_with_every_episode_and_the_per_step_term_is_unchanged():

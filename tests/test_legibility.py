@@ -147,3 +147,30 @@ def test_progress_legibility_is_what_the_env_pays_and_ranks_paths_as_equal_timin
                 integral.append(progress_legibility(trajectory, until=first_arrival(trajectory)))
                 equal.append(metrics["legibility_to_goal_equal"])
     assert np.corrcoef(integral, equal)[0, 1] > 0.9
+
+
+def test_the_score_rule_pays_a_path_the_same_at_any_speed_and_the_end_rule_pays_for_speed():
+    """One curved path, sampled at 100 points and at every 10th of them (the same path crossed ten
+    times faster, at the env's step rate): the trapezoidal rules' integrals barely move, while the
+    first rule ("end", the belief at each step's end) pays the faster crossing visibly more. The
+    score rule's integral is close to the path's legibility to the goal minus 0.5 when the path is
+    timed as equal timing times it (minimum-jerk progress along its length)."""
+    from robot.kinematics import minimum_jerk
+    from robot.legibility import progress_legibility
+
+    start, goal = np.array([0.3, 0.0, 0.3]), np.array(GOAL)
+    s = np.linspace(0.0, 1.0, 100)[:, None]
+    away = np.array([0.0, 0.12, 0.0]) * np.sin(np.pi * s)  # bows away from the distraction
+    path = start + s * (goal - start) + away
+    dense, sparse = trajectory_through(path, TOP), trajectory_through(path[::11], TOP)
+    change = {rule: progress_legibility(sparse, rule=rule) - progress_legibility(dense, rule=rule)
+              for rule in ("score", "trapezoid", "end")}
+    assert change["end"] > 0.02, change
+    assert abs(change["score"]) < change["end"] / 4 and abs(change["trapezoid"]) < change["end"] / 4, change
+
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    times = np.linspace(0.0, 1.0, 400)
+    along = np.column_stack([np.interp(minimum_jerk(times) * arc[-1], arc, path[:, k]) for k in range(3)])
+    equal = legibility_score(trajectory_through(along, TOP, times))
+    assert progress_legibility(dense, rule="score") == pytest.approx(equal - 0.5, abs=0.02)
+    assert progress_legibility(dense, rule="trapezoid") > equal - 0.5 + 0.05  # uniform weighting is not the score's

@@ -258,7 +258,7 @@ def test_the_folder_check_reads_configs_as_config_json_rounds_them():
     dynamics are named by field."""
     from dataclasses import replace
 
-    from app.cli_planners import _differing_fields
+    from planners.sac_runs import differing_fields as _differing_fields
     from robot.env import EnvConfig
     from robot.reward import RewardConfig
 
@@ -267,3 +267,6 @@ def test_the_folder_check_reads_configs_as_config_json_rounds_them():
     assert _differing_fields(EnvConfig(reward=RewardConfig(legibility_weight=4.0)), EnvConfig()) == \
         ["reward.legibility_weight"]
     assert _differing_fields(EnvConfig(start_qpos=(0.0,) * 6), EnvConfig()) == ["start_qpos"]
+    end_rule = RewardConfig(legibility_progress_weight=100.0, legibility_progress_rule="end")
+    assert _differing_fields(EnvConfig(reward=end_rule), EnvConfig(reward=replace(end_rule, legibility_progress_rule="score"))) \
+        == ["reward.legibility_progress_rule"]

@@ -222,21 +222,32 @@ def test_learning_curve_plot(trained, tmp_path):
     assert rows[0]["seeds"] == "1"
 
 
-def test_learning_curves_are_titled_with_the_env_the_runs_trained_on(trained, tmp_path):
+def test_learning_curves_are_titled_with_the_env_and_the_reward_the_runs_trained_on(trained, tmp_path):
+    """Fig. 5's title names the env and the reward terms (with the progress term's rule), so
+    curves of sac-legible or sac-score cannot pass for the paper's Eq. 1 runs."""
     import json
     import shutil
 
     from planners.curves import learning_curves_title, load_curves
 
     out, _ = trained
-    assert "SAC on LegibleReach-v1, mean ± SD over 1 seed(s)" in learning_curves_title(out.parent, load_curves(out.parent))
+    assert "SAC on LegibleReach-v1 (Eq. 1), mean ± SD over 1 seed(s)" in \
+        learning_curves_title(out.parent, load_curves(out.parent))
+    scored = tmp_path / "score" / "seed0"
+    scored.mkdir(parents=True)
+    shutil.copy(out / "curve.csv", scored / "curve.csv")
+    config = json.loads((out / "config.json").read_text())
+    config["env"]["reward"].update(legibility_progress_weight=150.0, legibility_progress_rule="score")
+    (scored / "config.json").write_text(json.dumps(config))
+    assert "(Eq. 1 + progress legibility term 150 (score rule))" in \
+        learning_curves_title(scored.parent, load_curves(scored.parent))
     old = tmp_path / "seed0"  # a run from before v1: its config.json names no version
     old.mkdir()
     shutil.copy(out / "curve.csv", old / "curve.csv")
     config = json.loads((out / "config.json").read_text())
     del config["env"]["version"]
     (old / "config.json").write_text(json.dumps(config))
-    assert learning_curves_title(tmp_path, load_curves(tmp_path)).startswith("SAC on LegibleReach-v0,")
+    assert learning_curves_title(tmp_path, load_curves(tmp_path)).startswith("SAC on LegibleReach-v0 (Eq. 1),")
 
 
 def test_steps_to_target_is_the_first_evaluation_that_stays_above_it():
@@ -282,10 +293,43 @@ def test_each_kind_of_run_has_a_folder_of_its_own():
 
     configs = {"sac-v1": EnvConfig(), "sac": EnvConfig.v0(),
                "sac-legible": EnvConfig(reward=RewardConfig(legibility_weight=4.0)),
-               "sac-legible-progress": EnvConfig(reward=RewardConfig(legibility_progress_weight=100.0)),
+               "sac-legible-progress": EnvConfig(reward=RewardConfig(legibility_progress_weight=100.0,
+                                                                     legibility_progress_rule="end")),
+               "sac-legible-trapezoid": EnvConfig(reward=RewardConfig(legibility_progress_weight=100.0,
+                                                                      legibility_progress_rule="trapezoid")),
+               "sac-legible-score": EnvConfig(reward=RewardConfig(legibility_progress_weight=150.0)),
                "sac-continuous": EnvConfig(sampling=ScenarioSampling(viewpoint_range=ViewpointRange()))}
     for folder, config in configs.items():
         assert default_run_dir(config, 2) == DATA / folder / "seed2"
+
+
+def test_train_sac_itself_refuses_a_folder_whose_run_learned_on_another_env(tmp_path):
+    """The check sits in train_sac, so every caller (the CLI, ``legible reproduce --retrain``, a
+    script) is stopped before it writes: another weight, or the first progress rule's run resumed
+    under the default rule, is named by field; the same env resumes."""
+    import json
+    from dataclasses import replace
+
+    from planners.sac import RunFolderError
+    from robot.reward import RewardConfig
+
+    end_rule = replace(TINY, env=EnvConfig(reward=RewardConfig(legibility_progress_weight=100.0,
+                                                               legibility_progress_rule="end")))
+    run = tmp_path / "seed0"
+    train_sac(seed=0, steps=150, out_dir=run, config=end_rule, progress_bar=False)
+    recorded = json.loads((run / "config.json").read_text())
+    del recorded["env"]["reward"]["legibility_progress_rule"]  # as session 6's runs wrote it
+    (run / "config.json").write_text(json.dumps(recorded))
+    before = {p.name: p.stat().st_mtime_ns for p in run.iterdir()}
+    for other, field_name in ((RewardConfig(legibility_progress_weight=100.0), "legibility_progress_rule"),
+                              (RewardConfig(legibility_progress_weight=300.0, legibility_progress_rule="end"),
+                               "legibility_progress_weight")):
+        for resume in (True, False):
+            with pytest.raises(RunFolderError, match=f"reward.{field_name}"):
+                train_sac(seed=0, steps=300, out_dir=run, resume=resume, config=replace(end_rule, env=EnvConfig(reward=other)),
+                          progress_bar=False)
+    assert {p.name: p.stat().st_mtime_ns for p in run.iterdir()} == before
+    train_sac(seed=0, steps=300, out_dir=run, resume=True, config=end_rule, progress_bar=False)
 
 
 def test_a_progress_reward_run_records_its_reward_and_its_planner_runs_on_it(tmp_path):

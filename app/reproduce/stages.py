@@ -110,17 +110,12 @@ def evaluation(cache: StageCache, config: ReproduceConfig, artefacts: Artefacts)
 # ---------------------------------------------------------------------- learning curves
 def run_label(root: Path) -> str:
     """A run family in words: its folder, environment version, reward, seeds."""
-    import json
+    from planners.sac_runs import describe_training, recorded_env
+    from robot.env import EnvConfig
 
     configs = sorted(root.glob("seed*/config.json"))
-    env: dict = json.loads(configs[0].read_text()).get("env", {}) if configs else {}
-    version = env.get("version") or "v0"
-    reward = env.get("reward") or {}
-    weight, progress_weight = reward.get("legibility_weight") or 0, reward.get("legibility_progress_weight") or 0
-    views = " continuous views" if (env.get("sampling") or {}).get("viewpoint_range") else ""
-    extra = (f" + legibility term {weight:g}" if weight else "") + \
-        (f" + progress legibility term {progress_weight:g}" if progress_weight else "")
-    return f"{root.name} (LegibleReach-{version}, Eq. 1{extra}{views})"
+    env = (recorded_env(configs[0].parent) if configs else None) or EnvConfig()
+    return f"{root.name} ({env.env_id}, {describe_training(env)})"
 
 
 def curves(cache: StageCache, config: ReproduceConfig, artefacts: Artefacts) -> dict:

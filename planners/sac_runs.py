@@ -1,0 +1,126 @@
+"""Where SAC training runs live and what each was trained on.
+
+A run is a folder ``data/<RUN_FOLDERS[kind]>/seedN`` holding ``policy.zip``, ``checkpoint.zip``,
+``curve.csv`` and ``config.json`` (``planners.sac.train_sac``). The kind is which reward terms are
+on (and how the progress term pays), which dynamics, which viewpoint sampling: runs of different
+kinds never share a folder. Two weights of one term share a kind, so ``check_run_folder`` stops a
+training from resuming or overwriting a run that learned on another env.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import fields, is_dataclass
+from pathlib import Path
+from typing import Any
+
+from robot.env import EnvConfig
+from robot.paths import shipped
+
+DATA = shipped("data")
+# Eq. 1 on LegibleReach-v1 (the paper's `sac` within the real arm's limits), on v0 (the motor
+# model only: the earlier sessions' shipped runs), with the per-step legibility term, with the
+# progress term under each of its rules (``robot.reward.PROGRESS_RULES``), on continuous viewpoints.
+RUN_FOLDERS = {"v1": "sac-v1", "v0": "sac", "legible": "sac-legible", "legible-progress": "sac-legible-progress",
+               "legible-progress-trapezoid": "sac-legible-trapezoid", "legible-progress-score": "sac-legible-score",
+               "continuous": "sac-continuous"}
+RUN_CONFIG = "config.json"  # in each run's folder: what it was trained with (train_sac)
+# The env settings a policy's behaviour depends on; sampling and reward only shape training.
+DYNAMICS_KEYS = ("version", "frame_skip", "max_steps", "gravity_compensation", "velocity_scale", "torque_scale",
+                 "max_joint_speed", "start_qpos", "limits", "limit_margin")
+
+
+class RunFolderError(ValueError):
+    """A run folder that cannot be read, or that holds a run trained on another env."""
+
+
+def run_kind(env: EnvConfig) -> str:
+    """Which RUN_FOLDERS entry a run on ``env`` belongs to."""
+    if env.sampling.viewpoint_range is not None:
+        return "continuous"
+    if env.reward.legibility_progress_weight:
+        rule = env.reward.legibility_progress_rule
+        return "legible-progress" if rule == "end" else f"legible-progress-{rule}"
+    if env.reward.legibility_weight:
+        return "legible"
+    return env.version
+
+
+def describe_training(env: EnvConfig) -> str:
+    """What a run on ``env`` was rewarded for and shown, in words (figure titles, reports)."""
+    reward = env.reward
+    words = "Eq. 1"
+    if reward.legibility_weight:
+        words += f" + legibility term {reward.legibility_weight:g}"
+    if reward.legibility_progress_weight:
+        words += f" + progress legibility term {reward.legibility_progress_weight:g} ({reward.legibility_progress_rule} rule)"
+    if env.sampling.viewpoint_range is not None:
+        words += ", continuous viewpoints"
+    return words
+
+
+def default_run_dir(env: EnvConfig, seed: int) -> Path:
+    """data/<RUN_FOLDERS[kind]>/seedN: runs of different kinds never share a folder."""
+    return DATA / RUN_FOLDERS[run_kind(env)] / f"seed{seed}"
+
+
+def recorded_env(run_dir: str | Path) -> EnvConfig | None:
+    """The whole env a run was trained on, from its ``config.json`` (None when it has none); a
+    config that names no ``version`` means ``LegibleReach-v0`` (``EnvConfig.from_dict``)."""
+    return _read_env(Path(run_dir) / RUN_CONFIG)
+
+
+def run_env_config(run_dir: str | Path) -> EnvConfig:
+    """The dynamics a training run (``policy.zip``, ``curve.csv``, ...) learned on, with the
+    current defaults for the rest (sampling and reward play no part in a rollout). A run without
+    a ``config.json`` gets the current env."""
+    env = _read_env(Path(run_dir) / RUN_CONFIG, DYNAMICS_KEYS)
+    return EnvConfig() if env is None else env
+
+
+def _read_env(path: Path, keys: tuple[str, ...] | None = None) -> EnvConfig | None:
+    if not path.exists():
+        return None
+    try:
+        env = json.loads(path.read_text()).get("env", {})
+        return EnvConfig.from_dict(env if keys is None else {key: env[key] for key in keys if key in env})
+    except json.JSONDecodeError as err:
+        raise RunFolderError(f"{path} is not valid JSON ({err}); retrain or delete it") from err
+    except (TypeError, ValueError, AttributeError) as err:
+        raise RunFolderError(f"{path} cannot be read ({err}); retrain or delete it") from err
+
+
+def check_run_folder(env: EnvConfig, folder: str | Path, resume: bool) -> None:
+    """Raise ``RunFolderError`` before a training on ``env`` resumes or overwrites a run in
+    ``folder`` that learned on another env (say, another weight of the same reward term)."""
+    folder = Path(folder)
+    recorded = recorded_env(folder)
+    if recorded is None:
+        return
+    differing = differing_fields(recorded, env)
+    if differing:
+        what = "resuming it would go on" if resume else "starting here would overwrite it"
+        raise RunFolderError(f"{folder} holds a run trained on another env ({', '.join(differing)} differ); {what} "
+                             "with a different one. Give the same options as that run, or another --out for this one.")
+
+
+def differing_fields(recorded: Any, wanted: Any, prefix: str = "") -> list[str]:
+    """The fields of two (nested) config dataclasses that differ; floats as config.json rounds
+    them (older runs wrote pi as 3.14159) count as equal."""
+
+    def same(a: Any, b: Any) -> bool:
+        if isinstance(a, float) and isinstance(b, float):
+            return math.isclose(a, b, rel_tol=1e-5, abs_tol=1e-9)
+        if isinstance(a, tuple) and isinstance(b, tuple):
+            return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
+        return bool(a == b)
+
+    out: list[str] = []
+    for f in fields(wanted):
+        a, b = getattr(recorded, f.name), getattr(wanted, f.name)
+        if is_dataclass(a) and is_dataclass(b):
+            out += differing_fields(a, b, f"{prefix}{f.name}.")
+        elif not same(a, b):
+            out.append(prefix + f.name)
+    return out
