@@ -270,3 +270,15 @@ def test_the_folder_check_reads_configs_as_config_json_rounds_them():
     end_rule = RewardConfig(legibility_progress_weight=100.0, legibility_progress_rule="end")
     assert _differing_fields(EnvConfig(reward=end_rule), EnvConfig(reward=replace(end_rule, legibility_progress_rule="score"))) \
         == ["reward.legibility_progress_rule"]
+
+
+def test_train_sac_takes_the_progress_rule_only_with_the_progress_term(tmp_path):
+    """--legibility-progress-rule without the term's weight would be silently ignored: refused
+    (exit 2, nothing written); an unknown rule is refused naming the rules."""
+    out = tmp_path / "seed0"
+    result, output = invoke("train", "sac", "--legibility-progress-rule", "end", "--steps", "10", "--out", str(out))
+    assert result.exit_code == 2 and "--legibility-progress-weight" in output, output
+    result, output = invoke("train", "sac", "--legibility-progress-weight", "100", "--legibility-progress-rule",
+                            "middle", "--steps", "10", "--out", str(out))
+    assert result.exit_code == 2 and "score, trapezoid, end" in output, output
+    assert not out.exists()

@@ -334,21 +334,23 @@ def test_train_sac_itself_refuses_a_folder_whose_run_learned_on_another_env(tmp_
 
 def test_a_progress_reward_run_records_its_reward_and_its_planner_runs_on_it(tmp_path):
     """The progress legibility term trains end to end and the run's config.json names its
-    weight; the planner rolls the policy out on the run's dynamics (the reward plays no part
-    in a rollout)."""
+    weight and rule; the planners of both rules roll the policy out on the run's dynamics (the
+    reward plays no part in a rollout)."""
     import json
     from dataclasses import replace
 
-    from planners.sac import SACLegibleProgressPlanner
+    from planners.sac import SACLegibleProgressPlanner, SACScorePlanner
     from robot.reward import RewardConfig
 
     config = replace(TINY, env=EnvConfig(reward=RewardConfig(legibility_progress_weight=100.0)))
     policy = train_sac(seed=0, steps=150, out_dir=tmp_path / "seed0", config=config, progress_bar=False)
     recorded = json.loads((tmp_path / "seed0" / "config.json").read_text())["env"]["reward"]
     assert recorded["legibility_progress_weight"] == 100.0 and recorded["legibility_weight"] == 0.0
+    assert recorded["legibility_progress_rule"] == "score"
     rows = list(csv.DictReader((tmp_path / "seed0" / "curve.csv").open()))
     assert [int(r["timesteps"]) for r in rows] == [150]
-    planner = SACLegibleProgressPlanner(policy)
-    assert planner.env.config == replace(EnvConfig(), reward=planner.env.config.reward)
-    trajectory = planner.plan(Scenario.on_the_way("side"))
-    assert trajectory.planner == "sac-progress" and len(trajectory) > 1
+    for planner_class, name in ((SACLegibleProgressPlanner, "sac-progress"), (SACScorePlanner, "sac-score")):
+        planner = planner_class(policy)
+        assert planner.env.config == replace(EnvConfig(), reward=planner.env.config.reward)
+        trajectory = planner.plan(Scenario.on_the_way("side"))
+        assert trajectory.planner == name and len(trajectory) > 1
