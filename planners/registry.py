@@ -26,8 +26,8 @@ SHIPPED = {
     # ... with the legibility term paid per unit of progress instead of per step, and its ablation.
     "sac-progress": "planners.sac:SACLegibleProgressPlanner",
     "rlmix-progress": "planners.sac:RLMixLegibleProgressPlanner",
-    # ... the same term paid at the belief averaged over each step, on progress weighted as the
-    # legibility score weights it under equal timing (its default rule), and its ablation.
+    # ... the same term with progress weighted as the legibility score weights it under equal
+    # timing (its default rule, "score"), and its ablation.
     "sac-score": "planners.sac:SACScorePlanner",
     "rlmix-score": "planners.sac:RLMixScorePlanner",
     # SAC trained on continuous viewpoints (azimuth x elevation), for views beyond side and top.

@@ -351,9 +351,9 @@ class RLMixLegibleProgressPlanner(RLMixPlanner):
 
 
 class SACScorePlanner(SACPlanner):
-    """SAC trained with the progress legibility term under its default rule (``"score"``: the
-    belief averaged over each step, progress weighted as legibility under equal timing weights
-    it; weight 150) beside Eq. 1, on LegibleReach-v1 (beyond the paper)."""
+    """SAC trained with the progress legibility term under its default rule (``"score"``:
+    progress weighted as legibility under equal timing weights it, the belief integrated against
+    that weight over each step; weight 150) beside Eq. 1, on LegibleReach-v1 (beyond the paper)."""
 
     name = "sac-score"
     default_policy = SCORE_POLICY

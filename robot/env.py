@@ -51,9 +51,10 @@ observer's Dragan posterior in the viewpoint's plane (``info["goal_belief"]``):
                                 closer than ever; ``robot.reward``)
 ==============================  ===========================================  =====================
 
-How the progress term pays a step is ``RewardConfig.legibility_progress_rule``: by default at the
-mean of the beliefs at the step's two ends, with the progress weighted as legibility under equal
-timing weights it (early progress counts most); ``"end"`` is the first rule, kept for its runs.
+How the progress term pays a step is ``RewardConfig.legibility_progress_rule``: by default the
+progress is weighted as legibility under equal timing weights it (early progress counts most) and
+the belief, taken as linear over the step, is integrated against that weight; ``"end"`` is the
+first rule (the belief at the step's end, progress weighted uniformly), kept for its runs.
 
 Episodes are truncated after ``max_steps``; with ``terminate_on_success`` they end on success.
 
@@ -137,10 +138,7 @@ class EnvConfig:
         that names none was written before v1 and means ``LegibleReach-v0``, and one with no
         ``max_joint_speed`` either predates the motor model (ideal torque sources). A reward with
         the progress term on and no ``legibility_progress_rule`` was trained with the first rule,
-        ``"end"``."""
-        reward = data.get("reward")
-        if isinstance(reward, dict) and reward.get("legibility_progress_weight") and "legibility_progress_rule" not in reward:
-            data = {**data, "reward": {**reward, "legibility_progress_rule": "end"}}
+        ``"end"`` (``__post_init__``)."""
         if "version" not in data:
             return cls.v0(**{"max_joint_speed": None, **data})
         return cls(**data)
@@ -162,6 +160,8 @@ class EnvConfig:
         for label, cls in (("limits", ArmLimits), ("sampling", ScenarioSampling), ("reward", RewardConfig)):
             value = getattr(self, label)
             if isinstance(value, dict):
+                if label == "reward" and value.get("legibility_progress_weight") and "legibility_progress_rule" not in value:
+                    value = {**value, "legibility_progress_rule": "end"}  # recorded before the rule existed
                 object.__setattr__(self, label, cls(**{k: _tuples(v) for k, v in value.items()}))
         for f in fields(self):
             if isinstance(getattr(self, f.name), list):

@@ -93,12 +93,17 @@ _SIGMA = 10 * _TAU**3 - 15 * _TAU**4 + 6 * _TAU**5
 
 
 def _time_fraction(done):
-    """tau with minimum_jerk(tau) = ``done``: interpolated, then refined by Newton's method."""
-    tau = np.interp(done, _SIGMA, _TAU)
+    """tau with minimum_jerk(tau) = ``done``. minimum_jerk(1 - u) = 1 - minimum_jerk(u), so the
+    upper half is solved as the lower one; there tau is interpolated on the grid, except where
+    sigma ~ 10 tau^3 makes a linear interpolation miss by far and Newton's method start on a flat
+    slope (tau < 0.01): there it starts from the cube root. Newton's method then refines it."""
+    done = np.asarray(done, float)
+    lower = np.minimum(done, 1.0 - done)
+    tau = np.where(lower < 1e-5, np.cbrt(lower / 10), np.interp(lower, _SIGMA, _TAU))
     for _ in range(3):
-        slope = np.maximum(30 * tau**2 - 60 * tau**3 + 30 * tau**4, 1e-12)
-        tau = np.clip(tau - (10 * tau**3 - 15 * tau**4 + 6 * tau**5 - done) / slope, 0.0, 1.0)
-    return tau
+        slope = np.maximum(30 * tau**2 - 60 * tau**3 + 30 * tau**4, 1e-300)
+        tau = np.clip(tau - (10 * tau**3 - 15 * tau**4 + 6 * tau**5 - lower) / slope, 0.0, 0.5)
+    return np.where(done <= 0.5, tau, 1.0 - tau)
 
 
 def progress_measure(done, rule: str = "score"):
@@ -136,12 +141,16 @@ def progress_payment(rule: str, belief_before, belief_after, best_before, best_a
     made = np.maximum(progress_measure(done_after, rule) - progress_measure(done_before, rule), 0.0)
     if rule == "end":
         return after, made
+    if rule == "trapezoid":  # M uniform: the weight of each end is a half
+        return 0.5 * (before + after), made
     width = done_after - done_before
     with np.errstate(divide="ignore", invalid="ignore"):
         # The share of the step's measure that lies towards its end: the weight of belief_after.
         towards_end = (progress_measure(done_after, rule) * width
                        - (_measure_integral(done_after, rule) - _measure_integral(done_before, rule))) / (width * made)
-    towards_end = np.where((width > 1e-12) & (made > 0), np.clip(towards_end, 0.0, 1.0), 0.5)
+    # Below a micrometre of progress in a metre the difference above is rounding; M is as good as
+    # linear over such a step (the half), and the step pays next to nothing anyway.
+    towards_end = np.where((width > 1e-6) & (made > 0), np.clip(towards_end, 0.0, 1.0), 0.5)
     return before + towards_end * (after - before), made
 
 

@@ -371,6 +371,11 @@ def test_the_score_rule_pays_progress_weighted_as_the_score_weights_it():
     assert RewardConfig().legibility_progress_rule == "score"
     assert progress_measure(np.array([0.0, 0.1, 0.5, 1.0])) == pytest.approx([0.0, 0.4324, 0.75, 1.0], abs=1e-3)
     assert np.all(np.diff(progress_measure(np.linspace(0, 1, 101))) > 0)
+    # Near both ends sigma ~ 10 tau^3: M stays monotone and exact there (M ~ 2 (sigma / 10)^(1/3)).
+    near = np.concatenate([np.logspace(-18, -0.302, 500), 1 - np.logspace(-0.302, -15, 500)])
+    assert np.all(np.diff(progress_measure(near)) >= 0)
+    assert progress_measure(1e-13) == pytest.approx(2 * np.cbrt(1e-14), rel=1e-6)
+    assert progress_payment("trapezoid", 0.5, 0.7, 0.5, 0.5 - 1e-9)[0] == 0.6  # no rounding on tiny steps
     assert progress_measure(0.3, "trapezoid") == pytest.approx(0.3)
     assert progress_payment("trapezoid", 0.5, 0.7, 1.0, 0.9)[0] == pytest.approx(0.6)  # the mean belief
     assert progress_payment("end", 0.5, 0.7, 1.0, 0.9)[0] == pytest.approx(0.7)
@@ -403,6 +408,7 @@ def test_a_config_json_with_the_progress_term_and_no_rule_means_the_first_rule()
     recorded = jsonable(asdict(EnvConfig(reward=RewardConfig(legibility_progress_weight=100.0))))
     del recorded["reward"]["legibility_progress_rule"]
     assert EnvConfig.from_dict(recorded).reward.legibility_progress_rule == "end"
+    assert EnvConfig(reward=recorded["reward"]).reward.legibility_progress_rule == "end"  # a dict, however it comes
     plain = jsonable(asdict(EnvConfig()))
     del plain["reward"]["legibility_progress_rule"]
     assert EnvConfig.from_dict(plain).reward.legibility_progress_rule == "score"
@@ -420,8 +426,9 @@ def test_the_progress_record_restarts_with_every_episode_and_the_per_step_term_i
         env.reset(options={"scenario": scenario})
         start_q, tip = env.data.qpos[:6].copy(), env.tool_tip()
         target, _ = InverseKinematics().solve(0.5 * (tip[0] + np.asarray(scenario.goal)), tip[1], start_q)
-        totals.append(sum(env.step(target)[4]["progress"] for _ in range(20)))
-    assert totals[0] > 0.2 and totals[1] == pytest.approx(totals[0])
+        infos = [env.step(target)[4] for _ in range(20)]
+        totals.append((sum(i["progress"] for i in infos), sum(i["reward_legibility_progress"] for i in infos)))
+    assert totals[0][0] > 0.2 and totals[1] == pytest.approx(totals[0])  # the progress and what it paid
 
     per_step = LegibleReachEnv(reward=RewardConfig(legibility_weight=4.0))
     per_step.reset(options={"scenario": scenario})

@@ -150,8 +150,8 @@ def test_progress_legibility_is_what_the_env_pays_and_ranks_paths_as_equal_timin
 
 
 def test_the_score_rule_pays_a_path_the_same_at_any_speed_and_the_end_rule_pays_for_speed():
-    """One curved path, sampled at 100 points and at every 10th of them (the same path crossed ten
-    times faster, at the env's step rate): the trapezoidal rules' integrals barely move, while the
+    """One curved path, sampled at 100 points and at every 11th of them (the same path, ends
+    included, crossed eleven times faster): the trapezoidal rules' integrals barely move, while the
     first rule ("end", the belief at each step's end) pays the faster crossing visibly more. The
     score rule's integral is close to the path's legibility to the goal minus 0.5 when the path is
     timed as equal timing times it (minimum-jerk progress along its length)."""
@@ -166,7 +166,7 @@ def test_the_score_rule_pays_a_path_the_same_at_any_speed_and_the_end_rule_pays_
     change = {rule: progress_legibility(sparse, rule=rule) - progress_legibility(dense, rule=rule)
               for rule in ("score", "trapezoid", "end")}
     assert change["end"] > 0.02, change
-    assert abs(change["score"]) < change["end"] / 4 and abs(change["trapezoid"]) < change["end"] / 4, change
+    assert abs(change["score"]) < 0.005 and abs(change["trapezoid"]) < 0.005, change
 
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
     times = np.linspace(0.0, 1.0, 400)

@@ -277,7 +277,7 @@ def test_train_sac_takes_the_progress_rule_only_with_the_progress_term(tmp_path)
     (exit 2, nothing written); an unknown rule is refused naming the rules."""
     out = tmp_path / "seed0"
     result, output = invoke("train", "sac", "--legibility-progress-rule", "end", "--steps", "10", "--out", str(out))
-    assert result.exit_code == 2 and "--legibility-progress-weight" in output, output
+    assert result.exit_code == 2 and "needs --legibility-progress-weight" in output, output
     result, output = invoke("train", "sac", "--legibility-progress-weight", "100", "--legibility-progress-rule",
                             "middle", "--steps", "10", "--out", str(out))
     assert result.exit_code == 2 and "score, trapezoid, end" in output, output

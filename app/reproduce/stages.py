@@ -143,8 +143,13 @@ def curves(cache: StageCache, config: ReproduceConfig, artefacts: Artefacts) -> 
                                         Path(config.out_dir) / "fig5_learning_curves.png")
         return {"families": families, "figure": figure.name}
 
-    parts = {"curves": [files_fingerprint(tuple(sorted(root.glob("seed*/curve.csv")))) for root in roots],
-             "roots": [str(r) for r in roots], "code": files_fingerprint((Path(__file__).with_name("figures.py"),))}
+    # The labels come from each run's config.json (run_label): they count as inputs too.
+    from planners import sac_runs
+
+    parts = {"curves": [files_fingerprint(tuple(sorted(root.glob("seed*/curve.csv")))
+                                          + tuple(sorted(root.glob("seed*/config.json")))) for root in roots],
+             "roots": [str(r) for r in roots],
+             "code": files_fingerprint((Path(__file__).with_name("figures.py"), Path(__file__), Path(sac_runs.__file__)))}
     return cache.run("curves", parts, compute).value
 
 
