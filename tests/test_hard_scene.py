@@ -76,3 +76,18 @@ def test_the_shipped_progress_reward_policy_rises_from_the_side_and_swings_from_
     assert rows["sac-progress", "side"]["meets_target"] and rows["sac-progress", "top"]["meets_target"], rows
     assert rows["sac-progress", "side"]["rise_over_straight"] == pytest.approx(0.100, abs=0.002)
     assert rows["sac-progress", "top"]["sideways_swing"] == pytest.approx(0.073, abs=0.002)
+
+
+@pytest.mark.slow
+def test_the_shipped_score_rule_policy_rises_from_the_side_and_swings_from_the_top():
+    """The README's hard-scene figures for sac-score (seed 0, 200K; the progress term under its
+    score rule, weight 150): +0.114 m over the straight reach from the side and 0.061 m sideways
+    from the top, both targets; its RL-Mix, told the side from the top, does not swing (0.013 m)."""
+    from planners.base import make_planner
+
+    rows = {(r["planner"], r["viewpoint"]): r for r in hard_scene_rows(
+        {"sac-score": make_planner("sac-score"), "rlmix-score": make_planner("rlmix-score")}, make_planner("straight"))}
+    assert rows["sac-score", "side"]["meets_target"] and rows["sac-score", "top"]["meets_target"], rows
+    assert rows["sac-score", "side"]["rise_over_straight"] == pytest.approx(0.114, abs=0.002)
+    assert rows["sac-score", "top"]["sideways_swing"] == pytest.approx(0.061, abs=0.002)
+    assert not rows["rlmix-score", "top"]["meets_target"]
