@@ -358,7 +358,7 @@ class LegibleReachEnv(gym.Env):
         if reward.needs_goal_belief:
             path = np.stack([self._start_tip_view, self._viewpoint.project(tip)])
             belief = float(goal_probabilities(path, self._objects_view, reward.legibility_rationality)[1, 0])
-        if reward.legibility_progress_weight:
+        if reward.legibility_progress_weight and belief is not None:  # the belief is computed whenever the term is on
             best = min(self._best_remaining, d_goal / self._start_d_goal)
             paid, progress = progress_payment(reward.legibility_progress_rule, self._last_belief, belief,
                                               self._best_remaining, best)
