@@ -118,3 +118,23 @@ def test_the_run_stamps_what_each_shipped_planner_loads():
     assert DEFAULT_POLICY in paths and DEFAULT_POLICY.parent / "config.json" in paths
     assert DEFAULT_BC_DIR in paths and DEFAULT_DEMOS_DIR in paths
     assert set(paths) == {path for name in PLANNER_NAMES for path in artefacts(name)}
+
+
+def test_a_run_family_is_labelled_by_its_reward_and_an_unreadable_config_does_not_stop_the_label(tmp_path):
+    """Fig. 5's families in `legible reproduce` are named by env and reward (the progress term
+    with its rule); a config.json that cannot be read is said, not raised."""
+    import json
+    from dataclasses import asdict
+
+    from app.reproduce.stages import run_label
+    from robot.env import EnvConfig
+    from robot.files import jsonable
+    from robot.reward import RewardConfig
+
+    run = tmp_path / "family" / "seed0"
+    run.mkdir(parents=True)
+    env = EnvConfig(reward=RewardConfig(legibility_progress_weight=150.0))
+    (run / "config.json").write_text(json.dumps({"seed": 0, "env": jsonable(asdict(env))}))
+    assert run_label(run.parent) == "family (LegibleReach-v1, Eq. 1 + progress legibility term 150 (score rule))"
+    (run / "config.json").write_text(json.dumps({"seed": 0, "env": {"version": "v1", "no_such_field": 1}}))
+    assert run_label(run.parent).startswith("family (config.json unreadable:")
