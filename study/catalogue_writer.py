@@ -1,6 +1,6 @@
 """One catalogue build's bookkeeping, shared by its two sources of clips (shipped copies,
 ``study.shipped_clips.copy_shipped``; fresh renderings, ``study.clip_rendering``): the clip rows
-it adds, each motion's check verdict, and a progress line per motion."""
+it adds with the motion each shows, each motion's check verdict, and a progress line per motion."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from typing import Any
 from sqlalchemy.engine import Engine
 from sqlmodel import Session
 
+from robot.trajectory import Trajectory
 from study import clip_pipeline as pipeline
 from study.clip_specs import ClipSpec
 from study.definition import StudyDefinition
@@ -71,10 +72,15 @@ class CatalogueWriter:
         self.report.refused.append(spec.label)
         return False
 
-    def register(self, spec: ClipSpec, rows: list[dict[str, Any]]) -> None:
+    def register(self, spec: ClipSpec, rows: list[dict[str, Any]], motion: Trajectory | None) -> None:
         """Commit the motion's clips (one row per colour assignment, sharing a motion id), so
-        that an interrupted build resumes after it."""
+        that an interrupted build resumes after it, with ``motion``, the trajectory they show,
+        stored beside them first (``study.clip_motions``; None: a shipped clip without one)."""
+        from study.clip_motions import store_motion
+
         motion_id = opaque_id()
+        if motion is not None:  # before the rows: a row never points at a motion not yet written
+            store_motion(self.clips_dir, motion_id, motion)
         with Session(self.engine) as session:
             for row in rows:
                 session.add(Clip(study_id=self.study_id, role=spec.role, planner=spec.planner,

@@ -11,15 +11,15 @@ nothing of this folder. Researchers fetch a motion by clip id with the token
 (``GET /api/researcher/clips/{clip_id}/motion``, ``app.api.routers.motions``), which is what
 ``legible study simulate`` does, so the simulator needs no planners and no checkout of its own.
 
-``build_catalogue_with_motions`` is ``study.catalogue.build_catalogue`` plus this store. It hands
-the catalogue planners that remember what they planned (``RecordingPlanners``), so each rendered
-clip's motion is the very plan that was rendered, put on the study's timing by the same
-deterministic function the catalogue used. A motion copied from the shipped clips takes the
-trajectory shipped with it (``study.shipped_clips`` ships them); a shipped set from before
-trajectories were shipped gets the motion planned again, which gives the same trajectory because
-the shipped fingerprint guarantees the same planners, artefacts and code. A clip reused from an
-earlier build that stored no trajectory is reported: ``legible clips build --force`` renders it
-again with its motion.
+The catalogue stores each motion as it registers the motion's clips
+(``study.catalogue_writer.CatalogueWriter.register``): a rendered motion with the very trajectory
+that was rendered (the plan on the study's timing), a motion copied from the shipped clips with
+the trajectory shipped with it (``study.shipped_clips`` ships them). ``build_catalogue_with_motions``
+is ``study.catalogue.build_catalogue`` plus what such a build cannot store: a shipped set from
+before trajectories were shipped gets the motion planned again, which gives the same trajectory
+because the shipped fingerprint guarantees the same planners, artefacts and code. A clip reused
+from an earlier build that stored no trajectory is reported: ``legible clips build --force``
+renders it again with its motion.
 """
 
 from __future__ import annotations
@@ -27,10 +27,9 @@ from __future__ import annotations
 import json
 import os
 import shutil
-from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, Any
 
 from robot.trajectory import Trajectory
 from study.definition import StudyDefinition
@@ -64,11 +63,11 @@ def _owner_only(folder: Path) -> None:
     os.chmod(folder, 0o700)
 
 
-def store_motion(clips_dir: str | Path, clip: Clip, trajectory: Trajectory) -> Path:
-    """Write the clip's motion (owner-only, like the clips)."""
+def store_motion(clips_dir: str | Path, key: str, trajectory: Trajectory) -> Path:
+    """Write the motion called ``key`` (its clips' motion id; owner-only, like the clips)."""
     folder = motions_dir(clips_dir)
     _owner_only(folder)
-    path = trajectory.save(motion_path(clips_dir, clip))
+    path = trajectory.save(folder / f"{key}.npz")
     for written in (path, path.with_suffix(".json")):
         os.chmod(written, 0o600)
     return path
@@ -99,60 +98,6 @@ def trajectory_from_json(data: dict[str, Any]) -> Trajectory:
                       data.get("metadata") or {})
 
 
-# ---------------------------------------------------------------------- recording what is planned
-def scenario_key(scenario) -> str:
-    """A scenario as the catalogue writes it in ``Clip.scenario_json``."""
-    return json.dumps(scenario.to_dict(), sort_keys=True)
-
-
-class RecordingPlanner:
-    """A planner that remembers every plan it returns, by scenario (the catalogue's planners)."""
-
-    def __init__(self, name: str, planner: Any, recorded: dict[tuple[str, str], Trajectory]):
-        self.name, self.planner, self.recorded = name, planner, recorded
-
-    def __getattr__(self, attribute: str) -> Any:
-        if attribute == "planner":  # not yet set (copying, unpickling): never recurse
-            raise AttributeError(attribute)
-        return getattr(self.planner, attribute)
-
-    def plan(self, scenario, *args, **kwargs) -> Trajectory:
-        trajectory = self.planner.plan(scenario, *args, **kwargs)
-        self.recorded[(self.name, scenario_key(scenario))] = trajectory
-        return trajectory
-
-
-class RecordingPlanners(Mapping):
-    """Planner overrides for ``build_catalogue`` that record what they plan. A planner is loaded
-    when the catalogue first asks for it (the given override, else the shipped planner), so a
-    build that renders nothing loads nothing."""
-
-    def __init__(self, names: tuple[str, ...] | list[str], overrides: Mapping | None = None,
-                 definition: StudyDefinition | None = None):
-        self.names = tuple(dict.fromkeys(names))
-        self.overrides = overrides
-        self.definition = definition  # its planner_options build the planners
-        self.recorded: dict[tuple[str, str], Trajectory] = {}
-        self._loaded: dict[str, RecordingPlanner] = {}
-
-    def __getitem__(self, name: str) -> RecordingPlanner:
-        if name not in self.names:
-            raise KeyError(name)
-        if name not in self._loaded:
-            from study.planner_loading import load_planner  # PlannerUnavailable when it does not load
-
-            options = self.definition.options_for(name) if self.definition else None
-            self._loaded[name] = RecordingPlanner(name, load_planner(name, dict(self.overrides or {}), options),
-                                                  self.recorded)
-        return self._loaded[name]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self.names)
-
-    def __len__(self) -> int:
-        return len(self.names)
-
-
 # ---------------------------------------------------------------------- building
 @dataclass
 class MotionReport:
@@ -164,76 +109,61 @@ class MotionReport:
 
 
 def build_catalogue_with_motions(engine: Engine, definition: StudyDefinition, clips_dir: str | Path,
-                                 planners: Mapping | None = None, *,
+                                 planners: dict[str, Any] | None = None, *,
                                  shipped_dir: Path | None = SHIPPED_CLIPS_DIR,
                                  **options: Any) -> tuple[CatalogueReport, MotionReport]:
-    """``build_catalogue`` (same options), then the motion of every active clip of the study
-    stored beside it (see the module doc)."""
+    """``build_catalogue`` (same options), which stores the motion of every clip it adds, then
+    the motions it could not store (see the module doc) and a count of them all."""
     from study.catalogue import build_catalogue
-    from study.clip_specs import clip_specs
 
-    names = [spec.planner for spec in clip_specs(definition)]
-    recorder = RecordingPlanners(names, planners, definition)
-    # build_catalogue reads its overrides with `in`, `[]` and truthiness only: a Mapping serves.
-    report = build_catalogue(engine, definition, clips_dir, planners=cast(dict, recorder), shipped_dir=shipped_dir,
-                             **options)
-    motions = store_motions(engine, definition, clips_dir, recorder, report, shipped_dir)
-    return report, motions
+    report = build_catalogue(engine, definition, clips_dir, planners=planners, shipped_dir=shipped_dir, **options)
+    return report, store_missing_motions(engine, definition, clips_dir, report, planners)
 
 
-def store_motions(engine: Engine, definition: StudyDefinition, clips_dir: str | Path, recorder: RecordingPlanners,
-                  report: CatalogueReport, shipped_dir: Path | None) -> MotionReport:
+def store_missing_motions(engine: Engine, definition: StudyDefinition, clips_dir: str | Path,
+                          report: CatalogueReport, planners: dict[str, Any] | None = None) -> MotionReport:
+    """Count the motions of the study's active clips by where they came from; plan again those
+    of clips shipped without a trajectory (``planners``: as ``build_catalogue``'s), and list the
+    clips that still have none."""
     from sqlmodel import Session, select
 
+    from robot.scenario import Scenario
     from study.catalogue import ensure_study
     from study.clip_pipeline import study_timed
     from study.clip_specs import clip_key, clip_specs
     from study.models import Clip
+    from study.planner_loading import load_planner  # PlannerUnavailable when it does not load
 
     out = MotionReport()
-    specs = {spec.key: spec for spec in clip_specs(definition)}
-    shipped_ids = set(report.shipped)
-    manifest: dict[str, Any] = {}
-    fingerprints = None
-    if shipped_ids and shipped_dir is not None:
-        from study.shipped_clips import Fingerprints, load_manifest
-
-        manifest, fingerprints = load_manifest(Path(shipped_dir) / definition.slug), Fingerprints(definition)
+    labels = {spec.key: spec.label for spec in clip_specs(definition)}
+    built, shipped = set(report.built), set(report.shipped)
     with Session(engine) as session:
         study = ensure_study(session, definition)
         clips = list(session.exec(select(Clip).where(Clip.study_id == study.id, Clip.active == True)))  # noqa: E712
+    loaded: dict[str, Any] = {}
     done: set[str] = set()
     for clip in clips:
         if motion_key(clip) in done:
             continue
         done.add(motion_key(clip))
-        spec = specs.get(clip_key(clip))
-        label = spec.label if spec else f"{clip.role} {clip.planner}/{clip.viewpoint}"
         if motion_path(clips_dir, clip).exists():
-            out.kept += 1
+            if clip.id in shipped:
+                out.shipped += 1
+            elif clip.id in built:
+                out.stored += 1
+            else:
+                out.kept += 1
             continue
-        recorded = recorder.recorded.get((clip.planner, clip.scenario_json))
-        if recorded is not None:
-            store_motion(clips_dir, clip, study_timed(recorded, definition))
-            out.stored += 1
+        if clip.id not in shipped:
+            out.missing.append(labels.get(clip_key(clip), f"{clip.role} {clip.planner}/{clip.viewpoint}"))
             continue
-        if clip.id not in shipped_ids or spec is None:
-            out.missing.append(label)
-            continue
-        entry = manifest.get(fingerprints(spec)) if fingerprints else None
-        name = (entry or {}).get("trajectory")
-        source = Path(shipped_dir) / definition.slug / name if name and shipped_dir is not None else None
-        if source is not None and source.exists():
-            store_motion(clips_dir, clip, Trajectory.load(source))
-            out.shipped += 1
-            continue
-        from robot.scenario import Scenario
-
-        planned = recorder[clip.planner].plan(Scenario.from_dict(json.loads(clip.scenario_json)))
+        if clip.planner not in loaded:
+            loaded[clip.planner] = load_planner(clip.planner, planners, definition.options_for(clip.planner))
+        planned = loaded[clip.planner].plan(Scenario.from_dict(json.loads(clip.scenario_json)))
         timed = study_timed(planned, definition)
         timed.metadata = {**timed.metadata, "planned_again": "shipped clip without a shipped trajectory; the "
                           "fingerprint guarantees the same planners, artefacts and code"}
-        store_motion(clips_dir, clip, timed)
+        store_motion(clips_dir, motion_key(clip), timed)
         out.planned_again += 1
     return out
 

@@ -121,7 +121,8 @@ def render_motions(writer: CatalogueWriter, specs: list[ClipSpec], planners: dic
                                         distraction_color=f.object_colors["distraction"], duration=info.duration,
                                         frames=info.frames, fps=info.fps, width=info.width, height=info.height,
                                         planner_success=bool(timed.success))
-                                   for (assignment, clip_id, f), info in zip(files, result.infos, strict=False)])
+                                   for (assignment, clip_id, f), info in zip(files, result.infos, strict=False)],
+                            timed)
         else:
             for _, _, f in files:
                 f.path.unlink(missing_ok=True)

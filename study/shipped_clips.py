@@ -134,6 +134,7 @@ def copy_shipped(writer: CatalogueWriter, specs: list[ClipSpec], folder: Path) -
     """Copy the motions of ``specs`` shipped in ``folder`` whose fingerprint matches into
     ``writer``'s catalogue, under fresh opaque ids and the deployment's colours, their checks as
     shipped; returns the specs still to render."""
+    from robot.trajectory import Trajectory
     from study import clip_pipeline as pipeline
 
     manifest = load_manifest(folder)
@@ -157,7 +158,8 @@ def copy_shipped(writer: CatalogueWriter, specs: list[ClipSpec], folder: Path) -
                              distraction_color=colors["distraction"], duration=entry["duration"],
                              frames=entry["frames"], fps=entry["fps"], width=entry["width"], height=entry["height"],
                              planner_success=entry["planner_success"]))
-        writer.register(spec, rows)
+        trajectory = folder / entry["trajectory"] if entry.get("trajectory") else None
+        writer.register(spec, rows, Trajectory.load(trajectory) if trajectory and trajectory.exists() else None)
         writer.report.shipped += [row["id"] for row in rows]
         writer.finished(check.line() + " (shipped)")
     return remaining

@@ -99,3 +99,23 @@ def test_nothing_a_participant_reaches_returns_the_motion(served):
     participant_paths = [path for path in schema["paths"] if not path.startswith("/api/researcher")]
     assert participant_paths and not any("motion" in path for path in participant_paths)
     assert "/api/researcher/clips/{clip_id}/motion" in schema["paths"]
+
+
+def test_the_catalogue_itself_stores_each_motion_with_its_clips(tmp_path):
+    """``build_catalogue`` alone (as ``legible clips build`` and a resumed, interrupted build run
+    it) writes every motion it registers: no wrapper around the planners is needed to keep it."""
+    from study.catalogue import build_catalogue
+    from study.clip_motions import load_motion
+
+    definition = fast_study(slug="motions-alone", planners=("straight",), viewpoints=("side",),
+                            scenarios=load_study().scenarios[:1], practice=None, attention=None, questionnaire=())
+    engine = make_engine(f"sqlite:///{tmp_path / 'study.db'}")
+    report = build_catalogue(engine, definition, tmp_path / "clips", workers=1, shipped_dir=None)
+    with Session(engine) as session:
+        clips = list(session.exec(select(Clip)))
+    assert len(report.built) == len(clips) == 2
+    straight = make_planner("straight")
+    for clip in clips:
+        expected = study_timed(straight.plan(Scenario.from_dict(json.loads(clip.scenario_json))), definition)
+        np.testing.assert_allclose(load_motion(tmp_path / "clips", clip).tip_positions, expected.tip_positions)
+    engine.dispose()
