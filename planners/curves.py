@@ -8,8 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planners.sac_runs import DATA, describe_training, recorded_env
-from robot.env import EnvConfig
+from planners.sac_runs import DATA, describe_training, recorded_env, run_env_config
 
 DEFAULT_CURVES_ROOT = DATA / "sac-v1"  # the shipped runs of the paper's `sac`: seed*/curve.csv
 
@@ -27,9 +26,8 @@ def learning_curves_title(root: Path, curves: dict[str, list[dict[str, float]]])
     """The figure's title: the env the runs under ``root`` trained on and what they were rewarded
     for (each run's config.json), the seed count, and how far every seed got where some stopped
     early."""
-    envs = [recorded_env(root / run) or EnvConfig() for run in curves]  # no config.json: the current env
-    env_ids = sorted({env.env_id for env in envs})
-    trainings = sorted({describe_training(env) for env in envs})
+    env_ids = sorted({run_env_config(root / run).env_id for run in curves})
+    trainings = sorted({describe_training(recorded_env(root / run) or run_env_config(root / run)) for run in curves})
     steps, _, _, counts = aggregate(curves, "mean_return")  # every column shares the steps and counts
     title = f"SAC on {' and '.join(env_ids)} ({'; '.join(trainings)}), mean ± SD over {len(curves)} seed(s)"
     if counts.min() < len(curves):  # a seed that stopped early (resume it to fill the curve)

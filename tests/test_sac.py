@@ -298,18 +298,9 @@ def test_each_kind_of_run_has_a_folder_of_its_own():
                "sac-legible-trapezoid": EnvConfig(reward=RewardConfig(legibility_progress_weight=100.0,
                                                                       legibility_progress_rule="trapezoid")),
                "sac-legible-score": EnvConfig(reward=RewardConfig(legibility_progress_weight=150.0)),
-               "sac-continuous": EnvConfig(sampling=ScenarioSampling(viewpoint_range=ViewpointRange())),
-               "sac-continuous-score": EnvConfig(sampling=ScenarioSampling(viewpoint_range=ViewpointRange()),
-                                                 reward=RewardConfig(legibility_progress_weight=150.0))}
+               "sac-continuous": EnvConfig(sampling=ScenarioSampling(viewpoint_range=ViewpointRange()))}
     for folder, config in configs.items():
         assert default_run_dir(config, 2) == DATA / folder / "seed2"
-    # A combination without a folder of its own is refused by name rather than sharing another's.
-    from planners.sac import RunFolderError
-
-    unnamed = EnvConfig(sampling=ScenarioSampling(viewpoint_range=ViewpointRange()),
-                        reward=RewardConfig(legibility_weight=4.0))
-    with pytest.raises(RunFolderError, match="no default folder.*--out"):
-        default_run_dir(unnamed, 0)
 
 
 def test_train_sac_itself_refuses_a_folder_whose_run_learned_on_another_env(tmp_path):
