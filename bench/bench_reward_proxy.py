@@ -7,7 +7,11 @@ planners and prints, per planner and view, the mean equal-timing legibility to t
 progress integral up to the first arrival under each of the term's rules
 (``robot.reward.PROGRESS_RULES``), the mean path length, and for each rule the correlation of the
 two figures over every path and within each planner and view, and how far the integral lies from
-legibility - 0.5 (docs/planners.md quotes the figures).
+legibility - 0.5; then, against the expert scene by scene, how much more or less legible each
+planner is and how much more or less its integral pays, and how often the two agree on which of
+the two paths is the more legible (a reward can correlate well over all paths and still rank a
+policy's paths above the expert's when the score ranks them below; docs/planners.md quotes the
+figures).
 
     .venv/bin/python bench/bench_reward_proxy.py [--episodes 20] [-p expert -p sac ...]
 """
@@ -45,14 +49,16 @@ def main() -> None:
     for name, why in skipped.items():
         print(f"skipped {name}: {why}")
     groups: dict[tuple[str, str], list[list[float]]] = defaultdict(list)
+    by_scene: dict[tuple[str, str], dict[int | None, list[float]]] = defaultdict(dict)
     for scenario in evaluation_scenarios(config):
         for name, planner in planners.items():
             trajectory = planner.plan(scenario)
             metrics = episode_metrics(trajectory, scenario.viewpoint, config)
             arrival = first_arrival(trajectory)
             integrals = [progress_legibility(trajectory, until=arrival, rule=rule) for rule in PROGRESS_RULES]
-            groups[name, scenario.viewpoint.label].append(
-                [metrics["legibility_to_goal_equal"], *integrals, metrics["path_length"]])
+            row = [metrics["legibility_to_goal_equal"], *integrals, metrics["path_length"]]
+            groups[name, scenario.viewpoint.label].append(row)
+            by_scene[name, scenario.viewpoint.label][scenario.seed] = row
     rules = "".join(f"{rule:>14}" for rule in PROGRESS_RULES)
     print(f"{'planner':<16}{'view':<6}{'n':>4}{'to goal, equal':>16}{rules}{'path m':>8}")
     kept_rows, within = [], defaultdict(list)
@@ -73,6 +79,28 @@ def main() -> None:
         print(f"rule {rule!r}: correlation with equal-timing legibility to goal over {len(every)} paths "
               f"{correlation:.3f}; within a planner and view (mean over {len(within[rule])}) "
               f"{np.nanmean(within[rule]):.3f}; mean |legibility - 0.5 - integral| {offset:.3f}")
+
+    print_against_the_expert(by_scene, PROGRESS_RULES)
+
+
+def print_against_the_expert(by_scene, rules) -> None:
+    """Per planner and view, paired over the scenes both reach: the planner's equal-timing
+    legibility to goal minus the expert's, each rule's integral minus the expert's, and how often
+    the integral orders the two paths as legibility does."""
+    header = "".join(f"{rule + ' diff':>14}{'agree':>7}" for rule in rules)
+    print(f"\nagainst the expert, scene by scene\n{'planner':<16}{'view':<6}{'n':>4}{'legibility diff':>16}{header}")
+    for (name, view), scenes in sorted(by_scene.items()):
+        expert = by_scene.get(("expert", view), {})
+        if name == "expert" or not expert:
+            continue
+        pairs = np.array([(scenes[seed], expert[seed]) for seed in scenes if seed in expert], float)
+        if not len(pairs):
+            continue
+        pairs = pairs[~np.isnan(pairs[:, :, 0]).any(axis=1)]
+        diff = pairs[:, 0, :] - pairs[:, 1, :]
+        cells = "".join(f"{diff[:, 1 + i].mean():>+14.3f}{np.mean(np.sign(diff[:, 1 + i]) == np.sign(diff[:, 0])):>7.0%}"
+                        for i in range(len(rules)))
+        print(f"{name:<16}{view:<6}{len(diff):>4}{diff[:, 0].mean():>+16.3f}{cells}")
 
 
 if __name__ == "__main__":
