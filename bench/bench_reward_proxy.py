@@ -13,6 +13,11 @@ the two paths is the more legible (a reward can correlate well over all paths an
 policy's paths above the expert's when the score ranks them below; docs/planners.md quotes the
 figures).
 
+A candidate rule not in the env yet, ``arc`` (``arc_integral`` below), is measured beside them:
+the ``score`` rule's measure M applied to the arc-length progress s / (s + d_goal) (s the path
+travelled so far, d_goal the straight-line rest), since equal timing puts minimum jerk on the
+arc length, not on the goal distance.
+
     .venv/bin/python bench/bench_reward_proxy.py [--episodes 20] [-p expert -p sac ...]
 """
 
@@ -31,6 +36,22 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import numpy as np  # noqa: E402
 
 DEFAULT_PLANNERS = ("straight", "expert", "bc", "sac", "sac-legible", "rlmix-legible")
+
+
+def arc_integral(trajectory, until: int | None) -> float:
+    """The candidate ``arc`` rule's integral: progress is s / (s + d_goal), its running maximum
+    paid once, weighted and integrated as the ``score`` rule does (``progress_payment``)."""
+    from robot.legibility import projected_goal_probabilities
+    from robot.reward import progress_payment
+
+    end = None if until is None else until + 1
+    belief = projected_goal_probabilities(trajectory, trajectory.scenario.viewpoint)[:end, 0]
+    tips = trajectory.tip_positions[:end]
+    travelled = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tips, axis=0), axis=1))])
+    rest = np.linalg.norm(tips - np.asarray(trajectory.scenario.goal), axis=1)
+    progress = np.maximum.accumulate(travelled / np.maximum(travelled + rest, 1e-9))
+    paid, made = progress_payment("score", belief[:-1], belief[1:], 1 - progress[:-1], 1 - progress[1:])
+    return float(np.sum((paid - 0.5) * made))
 
 
 def main() -> None:
@@ -56,10 +77,12 @@ def main() -> None:
             metrics = episode_metrics(trajectory, scenario.viewpoint, config)
             arrival = first_arrival(trajectory)
             integrals = [progress_legibility(trajectory, until=arrival, rule=rule) for rule in PROGRESS_RULES]
+            integrals.append(arc_integral(trajectory, arrival))
             row = [metrics["legibility_to_goal_equal"], *integrals, metrics["path_length"]]
             groups[name, scenario.viewpoint.label].append(row)
             by_scene[name, scenario.viewpoint.label][scenario.seed] = row
-    rules = "".join(f"{rule:>14}" for rule in PROGRESS_RULES)
+    rules_measured = (*PROGRESS_RULES, "arc-cand")  # the candidate: arc_integral
+    rules = "".join(f"{rule:>14}" for rule in rules_measured)
     print(f"{'planner':<16}{'view':<6}{'n':>4}{'to goal, equal':>16}{rules}{'path m':>8}")
     kept_rows, within = [], defaultdict(list)
     for (name, view), rows in sorted(groups.items()):
@@ -69,10 +92,10 @@ def main() -> None:
         means = "".join(f"{value:>14.3f}" for value in kept[:, 1:-1].mean(axis=0))
         print(f"{name:<16}{view:<6}{len(kept):>4}{kept[:, 0].mean():>16.3f}{means}{kept[:, -1].mean():>8.3f}")
         if len(kept) > 2:  # across the scenes of one planner and view: what a policy's training can move
-            for i, rule in enumerate(PROGRESS_RULES):
+            for i, rule in enumerate(rules_measured):
                 within[rule].append(np.corrcoef(kept[:, 0], kept[:, 1 + i])[0, 1])
     every = np.concatenate(kept_rows)
-    for i, rule in enumerate(PROGRESS_RULES):
+    for i, rule in enumerate(rules_measured):
         correlation = float(np.corrcoef(every[:, 0], every[:, 1 + i])[0, 1]) if len(every) > 2 else math.nan
         # A rule whose integral is the score's own weighting lands on legibility - 0.5 itself.
         offset = float(np.mean(np.abs(every[:, 0] - 0.5 - every[:, 1 + i])))
@@ -80,14 +103,14 @@ def main() -> None:
               f"{correlation:.3f}; within a planner and view (mean over {len(within[rule])}) "
               f"{np.nanmean(within[rule]):.3f}; mean |legibility - 0.5 - integral| {offset:.3f}")
 
-    print_against_the_expert(by_scene, PROGRESS_RULES)
+    print_against_the_expert(by_scene, rules_measured)
 
 
 def print_against_the_expert(by_scene, rules) -> None:
     """Per planner and view, paired over the scenes both reach: the planner's equal-timing
     legibility to goal minus the expert's, each rule's integral minus the expert's, and how often
     the integral orders the two paths as legibility does."""
-    header = "".join(f"{rule + ' diff':>14}{'agree':>7}" for rule in rules)
+    header = "".join(f"{rule + ' diff':>15}{'agree':>7}" for rule in rules)
     print(f"\nagainst the expert, scene by scene\n{'planner':<16}{'view':<6}{'n':>4}{'legibility diff':>16}{header}")
     for (name, view), scenes in sorted(by_scene.items()):
         expert = by_scene.get(("expert", view), {})
@@ -98,7 +121,7 @@ def print_against_the_expert(by_scene, rules) -> None:
             continue
         pairs = pairs[~np.isnan(pairs[:, :, 0]).any(axis=1)]
         diff = pairs[:, 0, :] - pairs[:, 1, :]
-        cells = "".join(f"{diff[:, 1 + i].mean():>+14.3f}{np.mean(np.sign(diff[:, 1 + i]) == np.sign(diff[:, 0])):>7.0%}"
+        cells = "".join(f"{diff[:, 1 + i].mean():>+15.3f}{np.mean(np.sign(diff[:, 1 + i]) == np.sign(diff[:, 0])):>7.0%}"
                         for i in range(len(rules)))
         print(f"{name:<16}{view:<6}{len(diff):>4}{diff[:, 0].mean():>+16.3f}{cells}")
 
