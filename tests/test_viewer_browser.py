@@ -37,7 +37,7 @@ def test_two_tabs_have_their_own_sessions_in_chromium():
             browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=LAUNCH_ARGS)
             first, second = browser.new_page(), browser.new_page()
             for page in (first, second):
-                page.set_default_timeout(60000)
+                page.set_default_timeout(150000)  # software WebGL on two loaded cores: 99 s seen
                 page.goto(viewer.urls[0])
                 page.get_by_text("Showing straight", exact=False).wait_for()
             _wait_sessions(viewer, 2)
