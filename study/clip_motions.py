@@ -55,7 +55,11 @@ def motion_key(clip: Clip) -> str:
 
 
 def motion_path(clips_dir: str | Path, clip: Clip) -> Path:
-    return motions_dir(clips_dir) / f"{motion_key(clip)}.npz"
+    return _motion_file(clips_dir, motion_key(clip))
+
+
+def _motion_file(clips_dir: str | Path, key: str) -> Path:
+    return motions_dir(clips_dir) / f"{key}.npz"
 
 
 def _owner_only(folder: Path) -> None:
@@ -67,7 +71,7 @@ def store_motion(clips_dir: str | Path, key: str, trajectory: Trajectory) -> Pat
     """Write the motion called ``key`` (its clips' motion id; owner-only, like the clips)."""
     folder = motions_dir(clips_dir)
     _owner_only(folder)
-    path = trajectory.save(folder / f"{key}.npz")
+    path = trajectory.save(_motion_file(clips_dir, key))
     for written in (path, path.with_suffix(".json")):
         os.chmod(written, 0o600)
     return path
