@@ -199,7 +199,8 @@ def train_bc_command(
 def train_sac_command(
     seed: int = typer.Option(0, help="the run's seed (default folder data/sac-v1/seedN; with the options below "
                                    "data/sac-legible/, data/sac-legible-score/ (see --legibility-progress-rule), "
-                                   "data/sac-continuous/ or data/sac/ for v0)"),
+                                   "data/sac-continuous/ (data/sac-continuous-score/ with the progress term) "
+                                   "or data/sac/ for v0)"),
     steps: int | None = typer.Option(None, help="environment steps in total (default train_sac's: 200,000)"),
     out: Path | None = typer.Option(None, "--out", "-o", help="output folder (default: data/<kind>/seedN, see --seed)"),
     resume: bool = typer.Option(False, help="continue from the checkpoint in the output folder"),
@@ -215,8 +216,9 @@ def train_sac_command(
     legibility_progress_weight: float | None = typer.Option(
         None, help="weight of the legibility term paid per unit of progress (robot.reward)"),
     legibility_progress_rule: str | None = typer.Option(
-        None, help="how that term pays a step: score (default; folder data/sac-legible-score/), trapezoid "
-                   "(data/sac-legible-trapezoid/) or end (the first rule; data/sac-legible-progress/)"),
+        None, help="how that term pays a step: score (default; folder data/sac-legible-score/), arc (progress "
+                   "along the path; data/sac-legible-arc/), trapezoid (data/sac-legible-trapezoid/) or end "
+                   "(the first rule; data/sac-legible-progress/)"),
     continuous_views: bool = typer.Option(False, help="train on viewpoints drawn over azimuth and elevation "
                                                       "(robot.viewpoint.ViewpointRange) instead of side and top"),
 ) -> None:

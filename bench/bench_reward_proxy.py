@@ -13,11 +13,6 @@ the two paths is the more legible (a reward can correlate well over all paths an
 policy's paths above the expert's when the score ranks them below; docs/planners.md quotes the
 figures).
 
-A candidate rule not in the env yet, ``arc`` (``arc_integral`` below), is measured beside them:
-the ``score`` rule's measure M applied to the arc-length progress s / (s + d_goal) (s the path
-travelled so far, d_goal the straight-line rest), since equal timing puts minimum jerk on the
-arc length, not on the goal distance.
-
     .venv/bin/python bench/bench_reward_proxy.py [--episodes 20] [-p expert -p sac ...]
 """
 
@@ -37,21 +32,6 @@ import numpy as np  # noqa: E402
 
 DEFAULT_PLANNERS = ("straight", "expert", "bc", "sac", "sac-legible", "rlmix-legible")
 
-
-def arc_integral(trajectory, until: int | None) -> float:
-    """The candidate ``arc`` rule's integral: progress is s / (s + d_goal), its running maximum
-    paid once, weighted and integrated as the ``score`` rule does (``progress_payment``)."""
-    from robot.legibility import projected_goal_probabilities
-    from robot.reward import progress_payment
-
-    end = None if until is None else until + 1
-    belief = projected_goal_probabilities(trajectory, trajectory.scenario.viewpoint)[:end, 0]
-    tips = trajectory.tip_positions[:end]
-    travelled = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tips, axis=0), axis=1))])
-    rest = np.linalg.norm(tips - np.asarray(trajectory.scenario.goal), axis=1)
-    progress = np.maximum.accumulate(travelled / np.maximum(travelled + rest, 1e-9))
-    paid, made = progress_payment("score", belief[:-1], belief[1:], 1 - progress[:-1], 1 - progress[1:])
-    return float(np.sum((paid - 0.5) * made))
 
 
 def main() -> None:
@@ -77,11 +57,10 @@ def main() -> None:
             metrics = episode_metrics(trajectory, scenario.viewpoint, config)
             arrival = first_arrival(trajectory)
             integrals = [progress_legibility(trajectory, until=arrival, rule=rule) for rule in PROGRESS_RULES]
-            integrals.append(arc_integral(trajectory, arrival))
             row = [metrics["legibility_to_goal_equal"], *integrals, metrics["path_length"]]
             groups[name, scenario.viewpoint.label].append(row)
             by_scene[name, scenario.viewpoint.label][scenario.seed] = row
-    rules_measured = (*PROGRESS_RULES, "arc-cand")  # the candidate: arc_integral
+    rules_measured = PROGRESS_RULES
     rules = "".join(f"{rule:>14}" for rule in rules_measured)
     print(f"{'planner':<16}{'view':<6}{'n':>4}{'to goal, equal':>16}{rules}{'path m':>8}")
     kept_rows, within = [], defaultdict(list)

@@ -4,11 +4,13 @@ against environment steps), from the ``curve.csv`` each SAC run writes."""
 from __future__ import annotations
 
 import csv
+import textwrap
 from pathlib import Path
 
 import numpy as np
 
-from planners.sac_runs import DATA, describe_training, recorded_env, run_env_config
+from planners.sac_runs import DATA, describe_training, recorded_env
+from robot.env import EnvConfig
 
 DEFAULT_CURVES_ROOT = DATA / "sac-v1"  # the shipped runs of the paper's `sac`: seed*/curve.csv
 
@@ -22,18 +24,20 @@ def load_curves(root: Path = DEFAULT_CURVES_ROOT) -> dict[str, list[dict[str, fl
     return curves
 
 
-def learning_curves_title(root: Path, curves: dict[str, list[dict[str, float]]]) -> str:
+def learning_curves_title(root: Path, curves: dict[str, list[dict[str, float]]], width: int = 64) -> str:
     """The figure's title: the env the runs under ``root`` trained on and what they were rewarded
     for (each run's config.json), the seed count, and how far every seed got where some stopped
-    early."""
-    env_ids = sorted({run_env_config(root / run).env_id for run in curves})
-    trainings = sorted({describe_training(recorded_env(root / run) or run_env_config(root / run)) for run in curves})
-    steps, _, _, counts = aggregate(curves, "mean_return")  # every column shares the steps and counts
+    early; wrapped to lines of ``width`` characters so that the figure does not clip it."""
+    envs = [recorded_env(root / run) or EnvConfig() for run in curves]  # no config.json: the current env
+    env_ids = sorted({env.env_id for env in envs})
+    trainings = sorted({describe_training(env) for env in envs})
     title = f"SAC on {' and '.join(env_ids)} ({'; '.join(trainings)}), mean ± SD over {len(curves)} seed(s)"
-    if counts.min() < len(curves):  # a seed that stopped early (resume it to fill the curve)
-        last_full = int(steps[np.flatnonzero(counts == len(curves))[-1]]) if (counts == len(curves)).any() else 0
-        title += f"\n(all {len(curves)} up to {last_full // 1000}K steps, fewer beyond)"
-    return title
+    # A seed that stopped early (resume it to fill the curve); a gap inside a run (a resume's
+    # refill counts as steps, so the evaluation after it falls on another step) is not one.
+    last_steps = [int(rows[-1]["timesteps"]) for rows in curves.values()]
+    if min(last_steps) < max(last_steps):
+        title += f" (all {len(curves)} up to {min(last_steps) // 1000}K steps, fewer beyond)"
+    return textwrap.fill(title, width)
 
 
 def steps_to_target(rows: list[dict[str, float]], target: float = 0.95,

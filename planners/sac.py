@@ -20,14 +20,12 @@ import numpy as np
 
 from planners.sac_runs import (  # noqa: F401 (RUN_FOLDERS, RUN_CONFIG, ...: where callers have found them)
     DATA,
-    DYNAMICS_KEYS,
     RUN_CONFIG,
     RUN_FOLDERS,
     RunFolderError,
     check_run_folder,
     default_run_dir,
     run_env_config,
-    run_kind,
 )
 from robot.env import EnvConfig, LegibleReachEnv
 from robot.files import jsonable

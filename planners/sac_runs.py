@@ -21,10 +21,12 @@ from robot.paths import shipped
 DATA = shipped("data")
 # Eq. 1 on LegibleReach-v1 (the paper's `sac` within the real arm's limits), on v0 (the motor
 # model only: the earlier sessions' shipped runs), with the per-step legibility term, with the
-# progress term under each of its rules (``robot.reward.PROGRESS_RULES``), on continuous viewpoints.
+# progress term under each of its rules (``robot.reward.PROGRESS_RULES``), on continuous viewpoints
+# (Eq. 1, and with the progress term under the score rule).
 RUN_FOLDERS = {"v1": "sac-v1", "v0": "sac", "legible": "sac-legible", "legible-progress": "sac-legible-progress",
                "legible-progress-trapezoid": "sac-legible-trapezoid", "legible-progress-score": "sac-legible-score",
-               "continuous": "sac-continuous"}
+               "legible-progress-arc": "sac-legible-arc",
+               "continuous": "sac-continuous", "continuous-legible-progress-score": "sac-continuous-score"}
 RUN_CONFIG = "config.json"  # in each run's folder: what it was trained with (train_sac)
 # The env settings a policy's behaviour depends on; sampling and reward only shape training.
 DYNAMICS_KEYS = ("version", "frame_skip", "max_steps", "gravity_compensation", "velocity_scale", "torque_scale",
@@ -36,15 +38,22 @@ class RunFolderError(ValueError):
 
 
 def run_kind(env: EnvConfig) -> str:
-    """Which RUN_FOLDERS entry a run on ``env`` belongs to."""
-    if env.sampling.viewpoint_range is not None:
-        return "continuous"
+    """Which RUN_FOLDERS entry a run on ``env`` belongs to: the reward's kind, prefixed with
+    "continuous" for continuous viewpoints (Eq. 1 there is plain "continuous", on v1). Raises
+    ``RunFolderError`` for a combination that has no folder of its own: give it an ``--out``."""
     if env.reward.legibility_progress_weight:
         rule = env.reward.legibility_progress_rule
-        return "legible-progress" if rule == "end" else f"legible-progress-{rule}"
-    if env.reward.legibility_weight:
-        return "legible"
-    return env.version
+        kind = "legible-progress" if rule == "end" else f"legible-progress-{rule}"
+    elif env.reward.legibility_weight:
+        kind = "legible"
+    else:
+        kind = env.version
+    if env.sampling.viewpoint_range is not None:
+        kind = "continuous" if kind == "v1" else f"continuous-{kind}"
+    if kind not in RUN_FOLDERS:
+        raise RunFolderError(f"runs with {describe_training(env)} on {env.env_id} have no default folder; "
+                             "give one with --out")
+    return kind
 
 
 def describe_training(env: EnvConfig) -> str:

@@ -54,7 +54,9 @@ observer's Dragan posterior in the viewpoint's plane (``info["goal_belief"]``):
 How the progress term pays a step is ``RewardConfig.legibility_progress_rule``: by default the
 progress is weighted as legibility under equal timing weights it (early progress counts most) and
 the belief, taken as linear over the step, is integrated against that weight; ``"end"`` is the
-first rule (the belief at the step's end, progress weighted uniformly), kept for its runs.
+first rule (the belief at the step's end, progress weighted uniformly), kept for its runs;
+``"arc"`` measures the progress along the path travelled (s / (s + d_goal)), as equal timing
+times it, instead of by the goal distance.
 
 Episodes are truncated after ``max_steps``; with ``terminate_on_success`` they end on success.
 
@@ -86,7 +88,7 @@ from gymnasium import spaces
 from robot.legibility import goal_probabilities
 from robot.limits import XARM6_LIMITS, ArmLimits
 from robot.model import EFFORT_LIMITS, START_QPOS, forward_kinematics, joint_limits, load_model, rotation_angle
-from robot.reward import RewardConfig, progress_payment, reward_from_quantities
+from robot.reward import RewardConfig, progress_payment, remaining_progress, reward_from_quantities
 from robot.scenario import Scenario, ScenarioSampling, sample_scenario
 from robot.trajectory import PAPER_SUCCESS_TOLERANCE, SUCCESS_TOLERANCE
 from robot.viewpoint import Viewpoint
@@ -271,6 +273,7 @@ class LegibleReachEnv(gym.Env):
         self._start_d_goal = max(float(np.linalg.norm(self._goal - self.data.site_xpos[self._tip_site])), 1e-6)
         self._best_remaining = 1.0
         self._last_belief = 0.5  # the observer's belief before the tool tip has moved
+        self._last_tip, self._travelled = self.data.site_xpos[self._tip_site].copy(), 0.0  # the "arc" rule's s
         self._objects_view = self.scenario.viewpoint.project(np.array([self._goal, self._distraction]))
         return self._observe()
 
@@ -359,7 +362,11 @@ class LegibleReachEnv(gym.Env):
             path = np.stack([self._start_tip_view, self._viewpoint.project(tip)])
             belief = float(goal_probabilities(path, self._objects_view, reward.legibility_rationality)[1, 0])
         if reward.legibility_progress_weight and belief is not None:  # the belief is computed whenever the term is on
-            best = min(self._best_remaining, d_goal / self._start_d_goal)
+            if reward.legibility_progress_rule == "arc":
+                self._travelled += math.dist(tip, self._last_tip)
+                self._last_tip = tip.copy()
+            best = min(self._best_remaining, float(remaining_progress(reward.legibility_progress_rule, d_goal,
+                                                                      self._start_d_goal, self._travelled)))
             paid, progress = progress_payment(reward.legibility_progress_rule, self._last_belief, belief,
                                               self._best_remaining, best)
             paid, progress = float(paid), float(progress)

@@ -38,9 +38,16 @@ the progress. ``legibility_progress_rule`` says how (``PROGRESS_RULES``):
 * ``"trapezoid"``: M(sigma) = sigma (progress weighted uniformly), which makes P_paid the mean of
   the beliefs at the step's two ends.
 * ``"end"``: the belief at the step's end, M(sigma) = sigma: session 6's rule, kept for the runs
-  trained with it (a config.json with the term on and no rule means it, ``EnvConfig.from_dict``).
+  trained with it (a config.json with the term on and no rule means it: ``EnvConfig.__post_init__``).
   A long (fast) step is paid at the higher belief it ends with, so it still pays a little for
   speed (about 1.5 of return at W = 100 on held-out paths).
+
+* ``"arc"``: as ``"score"``, but the progress is measured along the path, as equal timing times
+  it (minimum jerk on the arc length), not by the goal distance: sigma = s / (s + d_goal), s the
+  path the tool tip has travelled, d_goal the straight rest (``remaining_progress``); rho_best
+  above is the smallest 1 - sigma so far. A path whose first stretch goes across rather than
+  towards the goal gains belief per unit of goal distance cheaply but late in time; ``"score"``
+  pays it for that and ``"arc"`` does not (docs/planners.md).
 
 ``bench/bench_reward_proxy.py`` measures how well each rule's integral stands for legibility to
 the goal under equal timing (docs/planners.md). Progress made where the observer leans towards
@@ -54,7 +61,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-PROGRESS_RULES = ("score", "trapezoid", "end")
+PROGRESS_RULES = ("score", "trapezoid", "end", "arc")
 
 
 @dataclass(frozen=True)
@@ -85,9 +92,8 @@ class RewardConfig:
         return bool(self.legibility_weight or self.legibility_progress_weight)
 
 
-# Equal timing's minimum-jerk progress sigma(tau) on a fine grid of the time fraction tau (to
-# invert it), the score's weight on [0, tau] (the integral of 2 (1 - t) dt: f(t) = T - t,
-# normalised), and that weight's own integral over sigma (in closed form, for the quadrature).
+# Equal timing's minimum-jerk progress sigma(tau) on a grid of the time fraction tau: the start
+# from which ``_time_fraction`` inverts it.
 _TAU = np.linspace(0.0, 1.0, 4001)
 _SIGMA = 10 * _TAU**3 - 15 * _TAU**4 + 6 * _TAU**5
 
@@ -106,25 +112,32 @@ def _time_fraction(done):
     return np.where(done <= 0.5, tau, 1.0 - tau)
 
 
+def _score_measure(done):
+    """(M, the integral of M over [0, ``done``] d sigma) under the ``"score"`` rule, from one solve
+    for tau: M = 2 tau - tau^2, and M(tau) sigma'(tau) = 60 tau^3 - 150 tau^4 + 120 tau^5 - 30 tau^6."""
+    tau = _time_fraction(np.clip(done, 0.0, 1.0))
+    return 2 * tau - tau**2, 15 * tau**4 - 30 * tau**5 + 20 * tau**6 - 30 / 7 * tau**7
+
+
+def remaining_progress(rule: str, d_goal, start_d_goal: float, travelled=0.0):
+    """rho, the share of the way still to go that a progress rule pays for reducing: d_goal over
+    its start value, or for ``"arc"`` 1 - s / (s + d_goal) with s the path ``travelled`` so far
+    (floats or arrays)."""
+    d_goal = np.asarray(d_goal, float)
+    if rule == "arc":
+        travelled = np.asarray(travelled, float)
+        return d_goal / np.maximum(travelled + d_goal, 1e-9)
+    return d_goal / max(float(start_d_goal), 1e-6)
+
+
 def progress_measure(done, rule: str = "score"):
     """M(sigma): the weight a progress rule gives the first ``done`` (sigma, in [0, 1]) of the
     progress towards the goal; M(0) = 0, M(1) = 1. Works on floats and arrays."""
-    done = np.clip(done, 0.0, 1.0)
-    if rule == "score":
-        tau = _time_fraction(done)
-        return 2 * tau - tau**2
+    if rule in ("score", "arc"):
+        return _score_measure(done)[0]
     if rule in ("trapezoid", "end"):
-        return done
+        return np.clip(done, 0.0, 1.0)
     raise ValueError(f"unknown progress rule {rule!r}; one of {', '.join(PROGRESS_RULES)}")
-
-
-def _measure_integral(done, rule: str):
-    """The integral of M over [0, ``done``] (d sigma)."""
-    done = np.clip(done, 0.0, 1.0)
-    if rule == "score":  # M(tau) sigma'(tau) = 60 tau^3 - 150 tau^4 + 120 tau^5 - 30 tau^6
-        tau = _time_fraction(done)
-        return 15 * tau**4 - 30 * tau**5 + 20 * tau**6 - 30 / 7 * tau**7
-    return 0.5 * done**2
 
 
 def progress_payment(rule: str, belief_before, belief_after, best_before, best_after):
@@ -134,20 +147,21 @@ def progress_payment(rule: str, belief_before, belief_after, best_before, best_a
 
     ``"end"`` pays at ``belief_after``. The other rules take the belief as linear in the progress
     over the step and integrate it against M exactly: the trapezoidal rule where M is uniform,
-    and, for ``"score"``, close to ``belief_before`` on the steep first stretch, so that one long
+    and, for ``"score"`` and ``"arc"``, close to ``belief_before`` on the steep first stretch, so that one long
     (fast) first step is not paid at the belief it ends with for progress M counts as early."""
     before, after = np.asarray(belief_before, float), np.asarray(belief_after, float)
     done_before, done_after = 1.0 - np.asarray(best_before, float), 1.0 - np.asarray(best_after, float)
-    made = np.maximum(progress_measure(done_after, rule) - progress_measure(done_before, rule), 0.0)
-    if rule == "end":
-        return after, made
-    if rule == "trapezoid":  # M uniform: the weight of each end is a half
-        return 0.5 * (before + after), made
+    if rule not in ("score", "arc"):
+        made = np.maximum(progress_measure(done_after, rule) - progress_measure(done_before, rule), 0.0)
+        # "end" pays at the step's end; "trapezoid" (M uniform) weighs each end a half.
+        return (after if rule == "end" else 0.5 * (before + after)), made
+    measure_before, integral_before = _score_measure(done_before)
+    measure_after, integral_after = _score_measure(done_after)
+    made = np.maximum(measure_after - measure_before, 0.0)
     width = done_after - done_before
     with np.errstate(divide="ignore", invalid="ignore"):
         # The share of the step's measure that lies towards its end: the weight of belief_after.
-        towards_end = (progress_measure(done_after, rule) * width
-                       - (_measure_integral(done_after, rule) - _measure_integral(done_before, rule))) / (width * made)
+        towards_end = (measure_after * width - (integral_after - integral_before)) / (width * made)
     # Below a micrometre of progress in a metre the difference above is rounding; M is as good as
     # linear over such a step (the half), and the step pays next to nothing anyway.
     towards_end = np.where((width > 1e-6) & (made > 0), np.clip(towards_end, 0.0, 1.0), 0.5)

@@ -440,3 +440,36 @@ def test_the_progress_record_restarts_with_every_episode_and_the_per_step_term_i
 
     config = EnvConfig(reward=RewardConfig(legibility_progress_weight=100.0))
     assert EnvConfig.from_dict(json.loads(json.dumps(jsonable(asdict(config))))) == config
+
+
+def test_the_arc_rule_measures_progress_along_the_path_and_pays_what_progress_legibility_integrates():
+    """Under ``"arc"`` the env's progress is s / (s + d_goal) (s the path travelled), paid once per
+    stretch with the score rule's measure; summed over an episode its payments are what
+    ``progress_legibility(rule="arc")`` integrates over the rolled-out trajectory, and a detour
+    that moves the tool without bringing it closer still advances the progress (equal timing
+    spends time on it), unlike the goal-distance rules."""
+    from robot.kinematics import InverseKinematics
+    from robot.legibility import progress_legibility
+    from robot.reward import remaining_progress
+    from robot.rollout import rollout
+
+    reward = RewardConfig(legibility_progress_weight=10.0, legibility_progress_rule="arc")
+    env = LegibleReachEnv(control_mode="position", reward=reward)
+    scenario = Scenario.on_the_way("side")
+    _, info = env.reset(options={"scenario": scenario})
+    start_q, start_tip = env.data.qpos[:6].copy(), env.tool_tip()[0]
+    up = start_tip + np.array([0.0, 0.0, 0.08])  # straight up: no closer to the goal (it lies below)
+    target, _ = InverseKinematics().solve(up, env.tool_tip()[1], start_q)
+    rising = [env.step(target)[4] for _ in range(10)]
+    assert rising[-1]["d_goal"] >= info["d_goal"] - 1e-3 and sum(i["progress"] for i in rising) > 0.01
+    assert remaining_progress("arc", 0.3, 0.3, travelled=0.1) == pytest.approx(0.75)
+    assert remaining_progress("score", 0.3, 0.4, travelled=0.1) == pytest.approx(0.75)
+
+    seen: list = []
+    planner_env = LegibleReachEnv(control_mode="position", reward=reward)
+    goal_q, _ = InverseKinematics().solve(np.asarray(scenario.goal) + [0, 0, 0.02], env.tool_tip()[1], start_q)
+    path = [start_q + (goal_q - start_q) * min(1.0, k / 40) for k in range(60)]
+    trajectory = rollout(planner_env, lambda _obs, step: path[min(step, len(path) - 1)], scenario, "test",
+                         on_step=seen.append)
+    paid = sum(i["reward_legibility_progress"] for i in seen) / 10.0
+    assert paid == pytest.approx(progress_legibility(trajectory, scenario.viewpoint, rule="arc"), abs=1e-6)

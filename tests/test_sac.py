@@ -6,7 +6,16 @@ import csv
 import numpy as np
 import pytest
 
-from planners.sac import RLMixPlanner, SACConfig, SACPlanner, load_policy, policy_env_config, tell_viewpoint, train_sac
+from planners.sac import (
+    CURVE_COLUMNS,
+    RLMixPlanner,
+    SACConfig,
+    SACPlanner,
+    load_policy,
+    policy_env_config,
+    tell_viewpoint,
+    train_sac,
+)
 from robot.env import EnvConfig, LegibleReachEnv
 from robot.scenario import Scenario
 from robot.viewpoint import Viewpoint
@@ -230,24 +239,48 @@ def test_learning_curves_are_titled_with_the_env_and_the_reward_the_runs_trained
 
     from planners.curves import learning_curves_title, load_curves
 
+    def title(root):
+        return " ".join(learning_curves_title(root, load_curves(root)).split())  # as one line
+
     out, _ = trained
-    assert "SAC on LegibleReach-v1 (Eq. 1), mean ± SD over 1 seed(s)" in \
-        learning_curves_title(out.parent, load_curves(out.parent))
+    assert "SAC on LegibleReach-v1 (Eq. 1), mean ± SD over 1 seed(s)" == title(out.parent)
     scored = tmp_path / "score" / "seed0"
     scored.mkdir(parents=True)
     shutil.copy(out / "curve.csv", scored / "curve.csv")
     config = json.loads((out / "config.json").read_text())
     config["env"]["reward"].update(legibility_progress_weight=150.0, legibility_progress_rule="score")
     (scored / "config.json").write_text(json.dumps(config))
-    assert "(Eq. 1 + progress legibility term 150 (score rule))" in \
-        learning_curves_title(scored.parent, load_curves(scored.parent))
+    assert "(Eq. 1 + progress legibility term 150 (score rule))" in title(scored.parent)
     old = tmp_path / "seed0"  # a run from before v1: its config.json names no version
     old.mkdir()
     shutil.copy(out / "curve.csv", old / "curve.csv")
     config = json.loads((out / "config.json").read_text())
     del config["env"]["version"]
     (old / "config.json").write_text(json.dumps(config))
-    assert learning_curves_title(tmp_path, load_curves(tmp_path)).startswith("SAC on LegibleReach-v0 (Eq. 1),")
+    assert title(tmp_path).startswith("SAC on LegibleReach-v0 (Eq. 1),")
+
+
+def test_the_title_says_fewer_seeds_only_where_one_stopped_early_and_fits_the_figure(tmp_path):
+    """A resume's refill moves a run's evaluations onto other steps (a gap inside the run): that
+    is not a seed that stopped early. One that did is named with the last step all seeds reach.
+    Every line fits the figure (a long reward description was clipped at both ends)."""
+    from planners.curves import learning_curves_title, load_curves
+
+    def write(run, steps):
+        (tmp_path / run).mkdir()
+        with (tmp_path / run / "curve.csv").open("w") as f:
+            f.write(",".join(CURVE_COLUMNS) + "\n")
+            for step in steps:
+                f.write(",".join([str(step)] + ["1.0"] * (len(CURVE_COLUMNS) - 1)) + "\n")
+
+    write("seed0", range(5000, 200001, 5000))
+    write("seed1", [*range(5000, 160000, 5000), *range(165000, 200001, 5000)])  # resumed at 150K
+    title = learning_curves_title(tmp_path, load_curves(tmp_path))
+    assert "fewer beyond" not in title and "2 seed(s)" in title
+    write("seed2", range(5000, 150001, 5000))  # stopped at 150K
+    title = learning_curves_title(tmp_path, load_curves(tmp_path), width=40)
+    assert "up to 150K steps, fewer beyond" in " ".join(title.split())
+    assert max(len(line) for line in title.splitlines()) <= 40
 
 
 def test_steps_to_target_is_the_first_evaluation_that_stays_above_it():
@@ -298,9 +331,18 @@ def test_each_kind_of_run_has_a_folder_of_its_own():
                "sac-legible-trapezoid": EnvConfig(reward=RewardConfig(legibility_progress_weight=100.0,
                                                                       legibility_progress_rule="trapezoid")),
                "sac-legible-score": EnvConfig(reward=RewardConfig(legibility_progress_weight=150.0)),
-               "sac-continuous": EnvConfig(sampling=ScenarioSampling(viewpoint_range=ViewpointRange()))}
+               "sac-continuous": EnvConfig(sampling=ScenarioSampling(viewpoint_range=ViewpointRange())),
+               "sac-continuous-score": EnvConfig(sampling=ScenarioSampling(viewpoint_range=ViewpointRange()),
+                                                 reward=RewardConfig(legibility_progress_weight=150.0))}
     for folder, config in configs.items():
         assert default_run_dir(config, 2) == DATA / folder / "seed2"
+    # A combination without a folder of its own is refused by name rather than sharing another's.
+    from planners.sac import RunFolderError
+
+    unnamed = EnvConfig(sampling=ScenarioSampling(viewpoint_range=ViewpointRange()),
+                        reward=RewardConfig(legibility_weight=4.0))
+    with pytest.raises(RunFolderError, match="no default folder.*--out"):
+        default_run_dir(unnamed, 0)
 
 
 def test_train_sac_itself_refuses_a_folder_whose_run_learned_on_another_env(tmp_path):
