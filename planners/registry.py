@@ -30,6 +30,10 @@ SHIPPED = {
     # timing (its default rule, "score"), and its ablation.
     "sac-score": "planners.sac:SACScorePlanner",
     "rlmix-score": "planners.sac:RLMixScorePlanner",
+    # ... the same term with progress measured along the path travelled (rule "arc"), as equal
+    # timing measures it, and its ablation.
+    "sac-arc": "planners.sac:SACArcPlanner",
+    "rlmix-arc": "planners.sac:RLMixArcPlanner",
     # SAC trained on continuous viewpoints (azimuth x elevation), for views beyond side and top.
     "sac-continuous": "planners.sac:SACContinuousPlanner",
 }

@@ -41,6 +41,8 @@ PROGRESS_POLICY = DATA / RUN_FOLDERS["legible-progress"] / "seed0" / "policy.zip
 PROGRESS_TRAIN_HINT = "legible train sac --seed 0 --legibility-progress-weight 100 --legibility-progress-rule end"
 SCORE_POLICY = DATA / RUN_FOLDERS["legible-progress-score"] / "seed0" / "policy.zip"
 SCORE_TRAIN_HINT = "legible train sac --seed 0 --legibility-progress-weight 150"
+ARC_POLICY = DATA / RUN_FOLDERS["legible-progress-arc"] / "seed0" / "policy.zip"
+ARC_TRAIN_HINT = "legible train sac --seed 0 --legibility-progress-weight 150 --legibility-progress-rule arc"
 CONTINUOUS_POLICY = DATA / RUN_FOLDERS["continuous"] / "seed0" / "policy.zip"
 CONTINUOUS_TRAIN_HINT = "legible train sac --seed 0 --continuous-views"
 CURVE_COLUMNS = ["timesteps", "wall_minutes", "mean_return", "success_rate", "success_rate_10cm",
@@ -364,6 +366,24 @@ class RLMixScorePlanner(RLMixPlanner):
     name = "rlmix-score"
     default_policy = SCORE_POLICY
     train_hint = SCORE_TRAIN_HINT
+
+
+class SACArcPlanner(SACPlanner):
+    """SAC trained with the progress legibility term under the rule ``"arc"`` (progress measured
+    along the path travelled, as equal timing measures it; weight 150) beside Eq. 1, on
+    LegibleReach-v1 (beyond the paper)."""
+
+    name = "sac-arc"
+    default_policy = ARC_POLICY
+    train_hint = ARC_TRAIN_HINT
+
+
+class RLMixArcPlanner(RLMixPlanner):
+    """``sac-arc``'s ablation: told the other viewpoint."""
+
+    name = "rlmix-arc"
+    default_policy = ARC_POLICY
+    train_hint = ARC_TRAIN_HINT
 
 
 class SACContinuousPlanner(SACPlanner):

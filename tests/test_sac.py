@@ -381,7 +381,7 @@ def test_a_progress_reward_run_records_its_reward_and_its_planner_runs_on_it(tmp
     import json
     from dataclasses import replace
 
-    from planners.sac import SACLegibleProgressPlanner, SACScorePlanner
+    from planners.sac import SACArcPlanner, SACLegibleProgressPlanner, SACScorePlanner
     from robot.reward import RewardConfig
 
     config = replace(TINY, env=EnvConfig(reward=RewardConfig(legibility_progress_weight=100.0)))
@@ -391,7 +391,8 @@ def test_a_progress_reward_run_records_its_reward_and_its_planner_runs_on_it(tmp
     assert recorded["legibility_progress_rule"] == "score"
     rows = list(csv.DictReader((tmp_path / "seed0" / "curve.csv").open()))
     assert [int(r["timesteps"]) for r in rows] == [150]
-    for planner_class, name in ((SACLegibleProgressPlanner, "sac-progress"), (SACScorePlanner, "sac-score")):
+    for planner_class, name in ((SACLegibleProgressPlanner, "sac-progress"), (SACScorePlanner, "sac-score"),
+                                (SACArcPlanner, "sac-arc")):
         planner = planner_class(policy)
         assert planner.env.config == replace(EnvConfig(), reward=planner.env.config.reward)
         trajectory = planner.plan(Scenario.on_the_way("side"))
