@@ -91,3 +91,18 @@ def test_the_shipped_score_rule_policy_rises_from_the_side_and_swings_from_the_t
     assert rows["sac-score", "side"]["rise_over_straight"] == pytest.approx(0.114, abs=0.002)
     assert rows["sac-score", "top"]["sideways_swing"] == pytest.approx(0.061, abs=0.002)
     assert not rows["rlmix-score", "top"]["meets_target"]
+
+
+@pytest.mark.slow
+def test_the_shipped_arc_rule_policy_rises_from_the_side_and_swings_from_the_top():
+    """The README's hard-scene figures for sac-arc (seed 0, 200K; the progress term under the arc
+    rule, weight 150): +0.112 m over the straight reach from the side and 0.095 m sideways from
+    the top, both targets; its RL-Mix, told the side from the top, barely swings (0.016 m)."""
+    from planners.base import make_planner
+
+    rows = {(r["planner"], r["viewpoint"]): r for r in hard_scene_rows(
+        {"sac-arc": make_planner("sac-arc"), "rlmix-arc": make_planner("rlmix-arc")}, make_planner("straight"))}
+    assert rows["sac-arc", "side"]["meets_target"] and rows["sac-arc", "top"]["meets_target"], rows
+    assert rows["sac-arc", "side"]["rise_over_straight"] == pytest.approx(0.112, abs=0.002)
+    assert rows["sac-arc", "top"]["sideways_swing"] == pytest.approx(0.095, abs=0.002)
+    assert not rows["rlmix-arc", "top"]["meets_target"]
