@@ -33,7 +33,6 @@ import numpy as np  # noqa: E402
 DEFAULT_PLANNERS = ("straight", "expert", "bc", "sac", "sac-legible", "rlmix-legible")
 
 
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--episodes", type=int, default=20, help="held-out scenes per view")
@@ -60,8 +59,7 @@ def main() -> None:
             row = [metrics["legibility_to_goal_equal"], *integrals, metrics["path_length"]]
             groups[name, scenario.viewpoint.label].append(row)
             by_scene[name, scenario.viewpoint.label][scenario.seed] = row
-    rules_measured = PROGRESS_RULES
-    rules = "".join(f"{rule:>14}" for rule in rules_measured)
+    rules = "".join(f"{rule:>14}" for rule in PROGRESS_RULES)
     print(f"{'planner':<16}{'view':<6}{'n':>4}{'to goal, equal':>16}{rules}{'path m':>8}")
     kept_rows, within = [], defaultdict(list)
     for (name, view), rows in sorted(groups.items()):
@@ -71,10 +69,10 @@ def main() -> None:
         means = "".join(f"{value:>14.3f}" for value in kept[:, 1:-1].mean(axis=0))
         print(f"{name:<16}{view:<6}{len(kept):>4}{kept[:, 0].mean():>16.3f}{means}{kept[:, -1].mean():>8.3f}")
         if len(kept) > 2:  # across the scenes of one planner and view: what a policy's training can move
-            for i, rule in enumerate(rules_measured):
+            for i, rule in enumerate(PROGRESS_RULES):
                 within[rule].append(np.corrcoef(kept[:, 0], kept[:, 1 + i])[0, 1])
     every = np.concatenate(kept_rows)
-    for i, rule in enumerate(rules_measured):
+    for i, rule in enumerate(PROGRESS_RULES):
         correlation = float(np.corrcoef(every[:, 0], every[:, 1 + i])[0, 1]) if len(every) > 2 else math.nan
         # A rule whose integral is the score's own weighting lands on legibility - 0.5 itself.
         offset = float(np.mean(np.abs(every[:, 0] - 0.5 - every[:, 1 + i])))
@@ -82,7 +80,7 @@ def main() -> None:
               f"{correlation:.3f}; within a planner and view (mean over {len(within[rule])}) "
               f"{np.nanmean(within[rule]):.3f}; mean |legibility - 0.5 - integral| {offset:.3f}")
 
-    print_against_the_expert(by_scene, rules_measured)
+    print_against_the_expert(by_scene, PROGRESS_RULES)
 
 
 def print_against_the_expert(by_scene, rules) -> None:

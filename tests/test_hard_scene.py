@@ -79,30 +79,18 @@ def test_the_shipped_progress_reward_policy_rises_from_the_side_and_swings_from_
 
 
 @pytest.mark.slow
-def test_the_shipped_score_rule_policy_rises_from_the_side_and_swings_from_the_top():
-    """The README's hard-scene figures for sac-score (seed 0, 200K; the progress term under its
-    score rule, weight 150): +0.114 m over the straight reach from the side and 0.061 m sideways
-    from the top, both targets; its RL-Mix, told the side from the top, does not swing (0.013 m)."""
+@pytest.mark.parametrize("rule, rise, swing", [("score", 0.114, 0.061), ("arc", 0.112, 0.095)])
+def test_the_shipped_progress_rule_policies_rise_from_the_side_and_swing_from_the_top(rule, rise, swing):
+    """The README's hard-scene figures for sac-score and sac-arc (seed 0, 200K; the progress term
+    under the score and the arc rule, weight 150): +0.114 m and +0.112 m over the straight reach
+    from the side, 0.061 m and 0.095 m sideways from the top, both targets; their RL-Mix, told the
+    side from the top, does not swing (0.013 m and 0.016 m)."""
     from planners.base import make_planner
 
+    policy, ablation = f"sac-{rule}", f"rlmix-{rule}"
     rows = {(r["planner"], r["viewpoint"]): r for r in hard_scene_rows(
-        {"sac-score": make_planner("sac-score"), "rlmix-score": make_planner("rlmix-score")}, make_planner("straight"))}
-    assert rows["sac-score", "side"]["meets_target"] and rows["sac-score", "top"]["meets_target"], rows
-    assert rows["sac-score", "side"]["rise_over_straight"] == pytest.approx(0.114, abs=0.002)
-    assert rows["sac-score", "top"]["sideways_swing"] == pytest.approx(0.061, abs=0.002)
-    assert not rows["rlmix-score", "top"]["meets_target"]
-
-
-@pytest.mark.slow
-def test_the_shipped_arc_rule_policy_rises_from_the_side_and_swings_from_the_top():
-    """The README's hard-scene figures for sac-arc (seed 0, 200K; the progress term under the arc
-    rule, weight 150): +0.112 m over the straight reach from the side and 0.095 m sideways from
-    the top, both targets; its RL-Mix, told the side from the top, barely swings (0.016 m)."""
-    from planners.base import make_planner
-
-    rows = {(r["planner"], r["viewpoint"]): r for r in hard_scene_rows(
-        {"sac-arc": make_planner("sac-arc"), "rlmix-arc": make_planner("rlmix-arc")}, make_planner("straight"))}
-    assert rows["sac-arc", "side"]["meets_target"] and rows["sac-arc", "top"]["meets_target"], rows
-    assert rows["sac-arc", "side"]["rise_over_straight"] == pytest.approx(0.112, abs=0.002)
-    assert rows["sac-arc", "top"]["sideways_swing"] == pytest.approx(0.095, abs=0.002)
-    assert not rows["rlmix-arc", "top"]["meets_target"]
+        {policy: make_planner(policy), ablation: make_planner(ablation)}, make_planner("straight"))}
+    assert rows[policy, "side"]["meets_target"] and rows[policy, "top"]["meets_target"], rows
+    assert rows[policy, "side"]["rise_over_straight"] == pytest.approx(rise, abs=0.002)
+    assert rows[policy, "top"]["sideways_swing"] == pytest.approx(swing, abs=0.002)
+    assert not rows[ablation, "top"]["meets_target"]
