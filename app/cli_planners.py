@@ -221,11 +221,16 @@ def train_sac_command(
                    "(the first rule; data/sac-legible-progress/)"),
     continuous_views: bool = typer.Option(False, help="train on viewpoints drawn over azimuth and elevation "
                                                       "(robot.viewpoint.ViewpointRange) instead of side and top"),
+    demos: Path | None = typer.Option(
+        None, help="also learn from this demonstration library (e.g. data/demos-views): its side and top demos "
+                   "are replayed in the env and fill --demo-fraction of every batch; default folder gets '-demos'"),
+    demo_fraction: float | None = typer.Option(None, help="share of every batch drawn from the demonstrations (0.5)"),
 ) -> None:
     """Soft actor-critic on LegibleReach-v1 (paper Table I; the options are for ablations)."""
     from dataclasses import replace
 
     try:
+        from planners.demos import DemoError
         from planners.sac import RunFolderError, SACConfig, train_sac
         from robot.env import EnvConfig
         from robot.reward import RewardConfig
@@ -250,12 +255,15 @@ def train_sac_command(
             env_options["sampling"] = ScenarioSampling(viewpoint_range=ViewpointRange())
         config = replace(SACConfig(), env=make(**env_options),
                          **_given(learning_rate=learning_rate, eval_every=eval_every, eval_episodes=eval_episodes,
-                                  buffer_size=buffer_size))
+                                  buffer_size=buffer_size, demo_fraction=demo_fraction,
+                                  demonstrations=str(demos) if demos else None))
     except ValueError as err:
         raise typer.BadParameter(str(err)) from None
     try:
         path = train_sac(seed=seed, out_dir=out, resume=resume, config=config, **_given(steps=steps))
     except RunFolderError as err:  # the folder holds another env's run: nothing was written
+        _fail(str(err))
+    except DemoError as err:
         _fail(str(err))
     console.print(f"[green]wrote[/] {path}")
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from planners.sac_runs import (  # noqa: F401 (RUN_FOLDERS, RUN_CONFIG, ...: where callers have found them)
     DATA,
+    DEMOS_SUFFIX,
     RUN_CONFIG,
     RUN_FOLDERS,
     RunFolderError,
@@ -43,6 +44,8 @@ SCORE_POLICY = DATA / RUN_FOLDERS["legible-progress-score"] / "seed0" / "policy.
 SCORE_TRAIN_HINT = "legible train sac --seed 0 --legibility-progress-weight 150"
 ARC_POLICY = DATA / RUN_FOLDERS["legible-progress-arc"] / "seed0" / "policy.zip"
 ARC_TRAIN_HINT = "legible train sac --seed 0 --legibility-progress-weight 150 --legibility-progress-rule arc"
+ARC_DEMOS_POLICY = DATA / (RUN_FOLDERS["legible-progress-arc"] + DEMOS_SUFFIX) / "seed0" / "policy.zip"
+ARC_DEMOS_TRAIN_HINT = ARC_TRAIN_HINT + " --demos data/demos-views"
 CONTINUOUS_POLICY = DATA / RUN_FOLDERS["continuous"] / "seed0" / "policy.zip"
 CONTINUOUS_TRAIN_HINT = "legible train sac --seed 0 --continuous-views"
 CURVE_COLUMNS = ["timesteps", "wall_minutes", "mean_return", "success_rate", "success_rate_10cm",
@@ -71,7 +74,16 @@ class SACConfig:
     # A resume without the run's replay buffer (it is not shipped) first refills one with this
     # many steps of the trained policy's own (stochastic) actions, counted as training steps.
     resume_refill: int = 10_000
+    # A demonstration library (``planners.demos``) replayed into the env's own transitions and
+    # sampled as ``demo_fraction`` of every batch (``planners.sac_demos``); None = none (Table I).
+    demonstrations: str | None = None
+    demo_fraction: float = 0.5
+    demo_viewpoints: tuple[str, ...] = ("side", "top")
     env: EnvConfig = field(default_factory=EnvConfig)
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.demo_fraction < 1.0:
+            raise ValueError(f"demo_fraction must lie in [0, 1), got {self.demo_fraction}")
 
 
 def _configure_torch(threads: int) -> None:
@@ -173,7 +185,8 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
               config: SACConfig = SACConfig(), progress_bar: bool = True) -> Path:
     """Train SAC for ``steps`` environment steps in total (a resumed run continues to that
     total). Writes ``policy.zip`` (final), ``checkpoint.zip``, ``curve.csv`` and ``config.json``
-    into ``out_dir`` (default ``default_run_dir``: data/sac-v1/seedN for Eq. 1 on v1); returns the policy path.
+    into ``out_dir`` (default ``default_run_dir``: data/sac-v1/seedN for Eq. 1 on v1, a ``-demos``
+    folder beside it with ``config.demonstrations``); returns the policy path.
     Raises ``RunFolderError`` (before anything is written) when ``out_dir`` holds a run trained on
     another env."""
     import json
@@ -182,7 +195,11 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     from stable_baselines3.common.monitor import Monitor
 
     _configure_torch(config.torch_threads)
-    out_dir = Path(out_dir) if out_dir else default_run_dir(config.env, seed)
+    if config.demonstrations:  # a missing or corrupt library fails before anything is written
+        from planners.demos import DemoLibrary
+
+        DemoLibrary.load(config.demonstrations)
+    out_dir = Path(out_dir) if out_dir else default_run_dir(config.env, seed, demos=bool(config.demonstrations))
     check_run_folder(config.env, out_dir, resume)
     out_dir.mkdir(parents=True, exist_ok=True)
     buffer_path = out_dir / "replay_buffer.pkl"  # large; git-ignored, kept for --resume
@@ -194,7 +211,7 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     if resume:
         if not checkpoint.exists():
             raise FileNotFoundError(f"no checkpoint to resume at {checkpoint}; train without --resume first")
-        model = SAC.load(checkpoint, env=env, device="cpu")
+        model = SAC.load(checkpoint, env=env, device="cpu", **_demo_buffer(config))
         if buffer_path.exists():
             model.load_replay_buffer(buffer_path)
         else:
@@ -219,8 +236,13 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
             learning_rate=config.learning_rate, tau=config.tau, learning_starts=config.learning_starts,
             train_freq=config.train_freq, gradient_steps=config.gradient_steps, ent_coef=config.ent_coef,
             policy_kwargs={"net_arch": list(config.net_arch)}, seed=seed, device="cpu", verbose=0,
+            **_demo_buffer(config),
         )
         remaining = steps
+    if config.demonstrations and getattr(model.replay_buffer, "demos", None) is None:
+        from planners.sac_demos import show_demonstrations
+
+        show_demonstrations(model, config.demonstrations, config.env, config.demo_viewpoints)
     # The run's own log folder: SB3 otherwise makes an empty SB3-<timestamp> folder in the
     # system temp directory on every learn(); its progress CSV is useful here.
     from stable_baselines3.common.logger import configure as configure_logger
@@ -238,6 +260,15 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     save_checkpoint(model, out_dir, buffer_path)
     print(f"[sac] wrote {policy} and {curve_path}")
     return policy
+
+
+def _demo_buffer(config: SACConfig) -> dict:
+    """SAC's replay-buffer arguments for a run that learns from demonstrations ({} otherwise)."""
+    if not config.demonstrations:
+        return {}
+    from planners.sac_demos import DemoMixReplayBuffer
+
+    return {"replay_buffer_class": DemoMixReplayBuffer, "replay_buffer_kwargs": {"demo_fraction": config.demo_fraction}}
 
 
 # ---------------------------------------------------------------------- planners
@@ -384,6 +415,23 @@ class RLMixArcPlanner(RLMixPlanner):
     name = "rlmix-arc"
     default_policy = ARC_POLICY
     train_hint = ARC_TRAIN_HINT
+
+
+class SACArcDemosPlanner(SACPlanner):
+    """``sac-arc``'s reward, with the expert's demonstrations replayed into half of every batch
+    (``planners.sac_demos``; beyond the paper)."""
+
+    name = "sac-arc-demos"
+    default_policy = ARC_DEMOS_POLICY
+    train_hint = ARC_DEMOS_TRAIN_HINT
+
+
+class RLMixArcDemosPlanner(RLMixPlanner):
+    """``sac-arc-demos``'s ablation: told the other viewpoint."""
+
+    name = "rlmix-arc-demos"
+    default_policy = ARC_DEMOS_POLICY
+    train_hint = ARC_DEMOS_TRAIN_HINT
 
 
 class SACContinuousPlanner(SACPlanner):

@@ -69,9 +69,13 @@ def describe_training(env: EnvConfig) -> str:
     return words
 
 
-def default_run_dir(env: EnvConfig, seed: int) -> Path:
-    """data/<RUN_FOLDERS[kind]>/seedN: runs of different kinds never share a folder."""
-    return DATA / RUN_FOLDERS[run_kind(env)] / f"seed{seed}"
+DEMOS_SUFFIX = "-demos"  # runs that also learned from the expert's demonstrations (planners.sac_demos)
+
+
+def default_run_dir(env: EnvConfig, seed: int, demos: bool = False) -> Path:
+    """data/<RUN_FOLDERS[kind]>/seedN (``-demos`` appended to the folder for a run shown the
+    expert's demonstrations): runs of different kinds never share a folder."""
+    return DATA / (RUN_FOLDERS[run_kind(env)] + (DEMOS_SUFFIX if demos else "")) / f"seed{seed}"
 
 
 def recorded_env(run_dir: str | Path) -> EnvConfig | None:
