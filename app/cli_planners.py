@@ -304,6 +304,10 @@ def evaluate_command(
     policy_seed: int | None = typer.Option(
         None, "--policy-seed", min=0,
         help="the SAC planners load seed N of their runs (data/<run>/seedN/policy.zip) instead of the shipped seed 0"),
+    policy: Path | None = typer.Option(
+        None, "--policy", exists=True, dir_okay=False,
+        help="the SAC planners (and their RL-Mix) load this policy.zip or checkpoint.zip instead, on the dynamics "
+             "of the config.json beside it: a checkpoint, or a run of another folder"),
     hard_scene: bool = typer.Option(False, "--hard-scene/--no-hard-scene",
                                     help="also the paper's hard scene: how far each planner rises over (side) and "
                                          "swings around (top) the distraction on its path, into *_hard_scene.csv"),
@@ -316,6 +320,8 @@ def evaluate_command(
         _check_planners(planner)
     for view in viewpoint or ():
         _parse_viewpoint(view)
+    if policy is not None and policy_seed is not None:
+        raise typer.BadParameter("give --policy or --policy-seed, not both")
     try:
         config = EvaluationConfig(**_given(episodes=episodes, equal_arrival_time=arrival_time,
                                            planners=tuple(planner) if planner else None,
@@ -323,7 +329,7 @@ def evaluate_command(
     except ValueError as err:
         raise typer.BadParameter(str(err)) from None
     with console.status("loading planners..."):
-        loaded, skipped = load_planners(config.planners, _seed_factory(policy_seed))
+        loaded, skipped = load_planners(config.planners, _seed_factory(policy_seed, policy))
     for name, why in skipped.items():
         console.print(f"[yellow]skipping {name}:[/] {why}", soft_wrap=True)
     if not loaded:
@@ -347,23 +353,26 @@ def evaluate_command(
         console.print(f"[green]wrote[/] {hard_path}")
 
 
-def _seed_factory(seed: int | None):
-    """make_planner, with the SAC planners on seed ``seed`` of their runs (None: the shipped ones)."""
+def _seed_factory(seed: int | None, policy: Path | None = None):
+    """make_planner, with the SAC planners on seed ``seed`` of their runs, or on the file
+    ``policy`` (both None: the shipped ones)."""
     from planners.base import make_planner
     from planners.registry import planner_class
 
     def factory(name: str):
         cls = planner_class(name)
         default = getattr(cls, "default_policy", None)
+        if default is not None and policy is not None:
+            return make_planner(name, policy_path=policy)
         if seed is None or default is None:
             return make_planner(name)
-        policy = Path(default).parent.parent / f"seed{seed}" / "policy.zip"
-        if not policy.exists():
+        seed_policy = Path(default).parent.parent / f"seed{seed}" / "policy.zip"
+        if not seed_policy.exists():
             # the run's own training command (sac-legible's names its reward weight, ...), on this seed
             resume = cls.train_hint.replace("--seed 0", f"--seed {seed}") + " --resume"
-            raise FileNotFoundError(f"{policy} does not exist: seed {seed} of that run has not finished "
+            raise FileNotFoundError(f"{seed_policy} does not exist: seed {seed} of that run has not finished "
                                     f"(its checkpoint.zip, if any, resumes with `{resume}`)")
-        return make_planner(name, policy_path=policy)
+        return make_planner(name, policy_path=seed_policy)
 
     return factory
 

@@ -146,6 +146,31 @@ def test_evaluate_a_policy_seed_and_the_hard_scene(tmp_path):
     assert "hard scene" in output
 
 
+def test_evaluate_a_policy_file(tmp_path):
+    """--policy loads the SAC planners (and RL-Mix) from one file: the shipped seed 1 policy
+    given as a file moves exactly as --policy-seed 1 has it move; a file that is not there, or
+    both options at once, is a usage error."""
+    from planners.sac import DEFAULT_POLICY
+
+    seed1 = DEFAULT_POLICY.parent.parent / "seed1" / "policy.zip"
+    by_file, by_seed = tmp_path / "file.csv", tmp_path / "seed.csv"
+    result, output = invoke("evaluate", "--episodes", "1", "-p", "sac", "-p", "rlmix", "--viewpoint", "top",
+                            "--policy", str(seed1), "--out", str(by_file))
+    assert result.exit_code == 0, output
+    result, output = invoke("evaluate", "--episodes", "1", "-p", "sac", "-p", "rlmix", "--viewpoint", "top",
+                            "--policy-seed", "1", "--out", str(by_seed))
+    assert result.exit_code == 0, output
+
+    def moves(path):
+        return [(r["planner"], r["path_length"], r["final_distance"]) for r in csv.DictReader(path.open())]
+
+    assert len(moves(by_file)) == 2 and moves(by_file) == moves(by_seed)
+    result, output = invoke("evaluate", "--episodes", "1", "-p", "sac", "--policy", str(tmp_path / "none.zip"))
+    assert result.exit_code == 2 and "none.zip" in output
+    result, output = invoke("evaluate", "--episodes", "1", "-p", "sac", "--policy", str(seed1), "--policy-seed", "1")
+    assert result.exit_code == 2 and "not both" in output
+
+
 def test_evaluate_command_stands_alone(tmp_path):
     """Each command is a module-level function: it runs in an app of its own."""
     import typer
