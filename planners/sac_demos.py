@@ -189,9 +189,9 @@ def cached_demonstration_transitions(directory: str | Path, env_config: EnvConfi
                                      viewpoints: Iterable[str] | None = ("side", "top"),
                                      config: TrackingConfig = TrackingConfig(), max_tracking_error: float = MAX_TRACKING_ERROR,
                                      cache_dir: str | Path | None = None) -> DemoTransitions:
-    """``demonstration_transitions``, kept in ``cache_dir`` (default ``<runtime>/cache``) under a key
-    of everything they depend on (the library's files, the env, the tracking settings), so that
-    the seeds of one run kind replay the demonstrations once."""
+    """``demonstration_transitions``, kept in ``cache_dir`` (default ``<runtime>/runtime/cache``,
+    git-ignored) under a key of everything they depend on (the library's files, the env, the
+    tracking settings), so that the seeds of one run kind replay the demonstrations once."""
     import hashlib
     import json
 
@@ -206,7 +206,7 @@ def cached_demonstration_transitions(directory: str | Path, env_config: EnvConfi
     for path in sorted(directory.glob("*.npz")) + [directory / "index.json"]:
         if path.exists():
             digest.update(path.name.encode() + path.read_bytes())
-    cache = Path(cache_dir or runtime_dir() / "cache") / f"demo-transitions-{digest.hexdigest()[:16]}.npz"
+    cache = Path(cache_dir or runtime_dir() / "runtime" / "cache") / f"demo-transitions-{digest.hexdigest()[:16]}.npz"
     if cache.exists():
         with np.load(cache) as z:
             return DemoTransitions(*(z[name] for name in _FIELDS))
