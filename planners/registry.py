@@ -34,6 +34,9 @@ SHIPPED = {
     # timing measures it, and its ablation.
     "sac-arc": "planners.sac:SACArcPlanner",
     "rlmix-arc": "planners.sac:RLMixArcPlanner",
+    # ... the same reward, learnt with the expert's demonstrations in half of every batch.
+    "sac-arc-demos": "planners.sac:SACArcDemosPlanner",
+    "rlmix-arc-demos": "planners.sac:RLMixArcDemosPlanner",
     # SAC trained on continuous viewpoints (azimuth x elevation), for views beyond side and top.
     "sac-continuous": "planners.sac:SACContinuousPlanner",
 }
