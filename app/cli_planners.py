@@ -205,6 +205,7 @@ def train_sac_command(
     out: Path | None = typer.Option(None, "--out", "-o", help="output folder (default: data/<kind>/seedN, see --seed)"),
     resume: bool = typer.Option(False, help="continue from the checkpoint in the output folder"),
     learning_rate: float | None = typer.Option(None, help="Adam learning rate (default SACConfig's; Table I: 3e-3)"),
+    gamma: float | None = typer.Option(None, help="discount factor (default SACConfig's; Table I: 0.95)"),
     torque_scale: float | None = typer.Option(None, help="fraction of the effort limits an action of 1 commands"),
     start_noise: float | None = typer.Option(None, help="uniform noise (rad) on the start pose per joint"),
     max_joint_speed: float | None = typer.Option(None, help="motor no-load speed, rad/s (0 = ideal torque sources)"),
@@ -219,6 +220,9 @@ def train_sac_command(
         None, help="how that term pays a step: score (default; folder data/sac-legible-score/), arc (progress "
                    "along the path; data/sac-legible-arc/), trapezoid (data/sac-legible-trapezoid/) or end "
                    "(the first rule; data/sac-legible-progress/)"),
+    goal_distance_cap: float | None = typer.Option(
+        None, help="cap Eq. 1's goal term at this many metres and shape the rest (robot.reward), so that a "
+                   "longer path is not charged by the second; folder data/sac-legible-arc-capped/ with the arc rule"),
     continuous_views: bool = typer.Option(False, help="train on viewpoints drawn over azimuth and elevation "
                                                       "(robot.viewpoint.ViewpointRange) instead of side and top"),
     demos: Path | None = typer.Option(
@@ -247,14 +251,16 @@ def train_sac_command(
             env_options["max_joint_speed"] = max_joint_speed if max_joint_speed > 0 else None
         if legibility_progress_rule is not None and not legibility_progress_weight:
             raise ValueError("--legibility-progress-rule needs --legibility-progress-weight (the term is off without it)")
-        if legibility_weight is not None or legibility_progress_weight is not None:
+        if legibility_weight is not None or legibility_progress_weight is not None or goal_distance_cap is not None:
             env_options["reward"] = RewardConfig(**_given(legibility_weight=legibility_weight,
                                                           legibility_progress_weight=legibility_progress_weight,
-                                                          legibility_progress_rule=legibility_progress_rule))
+                                                          legibility_progress_rule=legibility_progress_rule,
+                                                          goal_distance_cap=goal_distance_cap,
+                                                          shaping_discount=gamma))
         if continuous_views:
             env_options["sampling"] = ScenarioSampling(viewpoint_range=ViewpointRange())
         config = replace(SACConfig(), env=make(**env_options),
-                         **_given(learning_rate=learning_rate, eval_every=eval_every, eval_episodes=eval_episodes,
+                         **_given(learning_rate=learning_rate, gamma=gamma, eval_every=eval_every, eval_episodes=eval_episodes,
                                   buffer_size=buffer_size, demo_fraction=demo_fraction,
                                   demonstrations=str(demos) if demos else None))
     except ValueError as err:

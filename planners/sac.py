@@ -12,6 +12,7 @@ and filmed, from the true one.
 from __future__ import annotations
 
 import csv
+import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -84,6 +85,11 @@ class SACConfig:
     def __post_init__(self) -> None:
         if not 0.0 <= self.demo_fraction < 1.0:
             raise ValueError(f"demo_fraction must lie in [0, 1), got {self.demo_fraction}")
+        reward = self.env.reward
+        if reward.goal_distance_cap is not None and not math.isclose(reward.shaping_discount, self.gamma):
+            # Only the learner's own discount makes the shaping's sum telescope (robot.reward).
+            raise ValueError(f"the capped goal term's shaping_discount ({reward.shaping_discount}) must equal "
+                             f"gamma ({self.gamma})")
 
 
 def _configure_torch(threads: int) -> None:

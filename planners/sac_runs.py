@@ -22,10 +22,11 @@ DATA = shipped("data")
 # Eq. 1 on LegibleReach-v1 (the paper's `sac` within the real arm's limits), on v0 (the motor
 # model only: the earlier sessions' shipped runs), with the per-step legibility term, with the
 # progress term under each of its rules (``robot.reward.PROGRESS_RULES``), on continuous viewpoints
-# (Eq. 1, and with the progress term under the score rule).
+# (Eq. 1, and with the progress term under the score rule); "-goal-cap": with the capped, shaped
+# goal term (``RewardConfig.goal_distance_cap``).
 RUN_FOLDERS = {"v1": "sac-v1", "v0": "sac", "legible": "sac-legible", "legible-progress": "sac-legible-progress",
                "legible-progress-trapezoid": "sac-legible-trapezoid", "legible-progress-score": "sac-legible-score",
-               "legible-progress-arc": "sac-legible-arc",
+               "legible-progress-arc": "sac-legible-arc", "legible-progress-arc-goal-cap": "sac-legible-arc-capped",
                "continuous": "sac-continuous", "continuous-legible-progress-score": "sac-continuous-score"}
 RUN_CONFIG = "config.json"  # in each run's folder: what it was trained with (train_sac)
 # The env settings a policy's behaviour depends on; sampling and reward only shape training.
@@ -48,6 +49,8 @@ def run_kind(env: EnvConfig) -> str:
         kind = "legible"
     else:
         kind = env.version
+    if env.reward.goal_distance_cap is not None:
+        kind += "-goal-cap"
     if env.sampling.viewpoint_range is not None:
         kind = "continuous" if kind == "v1" else f"continuous-{kind}"
     if kind not in RUN_FOLDERS:
@@ -64,6 +67,8 @@ def describe_training(env: EnvConfig) -> str:
         words += f" + legibility term {reward.legibility_weight:g}"
     if reward.legibility_progress_weight:
         words += f" + progress legibility term {reward.legibility_progress_weight:g} ({reward.legibility_progress_rule} rule)"
+    if reward.goal_distance_cap is not None:
+        words += f", goal term capped at {reward.goal_distance_cap * 100:g} cm and shaped"
     if env.sampling.viewpoint_range is not None:
         words += ", continuous viewpoints"
     return words

@@ -51,6 +51,12 @@ observer's Dragan posterior in the viewpoint's plane (``info["goal_belief"]``):
                                 closer than ever; ``robot.reward``)
 ==============================  ===========================================  =====================
 
+Beyond the paper too, ``RewardConfig.goal_distance_cap`` (None by default) replaces Eq. 1's goal
+term -a1 * d_goal by ``reward_goal`` = -a1 * min(d_goal, c) plus ``reward_goal_shaping``, the
+potential-based shaping a1 * (max(d_goal - c, 0) - gamma * max(d_goal' - c, 0)) from the distance
+before the step to the one after it: the same pull towards the goal, but a step away from it costs
+a1 * c however far, so a longer (more legible) path is not charged by the second (``robot.reward``).
+
 How the progress term pays a step is ``RewardConfig.legibility_progress_rule``: by default the
 progress is weighted as legibility under equal timing weights it (early progress counts most) and
 the belief, taken as linear over the step, is integrated against that weight; ``"end"`` is the
@@ -68,7 +74,8 @@ Version history:
   whole joint velocity is scaled down where the tool tip would move faster than 1 m/s
   (``EnvConfig.limits``, ``limit_margin``). The sampler checks the projected goal-distraction
   separation on the scene it returns (after mirroring). Optional legibility reward terms (per
-  step; per unit of progress), both off by default.
+  step; per unit of progress), both off by default; an optional capped, shaped goal term (off by
+  default).
 * v0: the motor model only (torque-speed line, joints peak near 3.3 rad/s, the tool tip up to
   about 1.9 m/s); ``EnvConfig.v0()``. Policies trained before v1 name no version in their
   ``config.json`` and run on v0.
@@ -274,6 +281,7 @@ class LegibleReachEnv(gym.Env):
         self._best_remaining = 1.0
         self._last_belief = 0.5  # the observer's belief before the tool tip has moved
         self._last_tip, self._travelled = self.data.site_xpos[self._tip_site].copy(), 0.0  # the "arc" rule's s
+        self._last_d_goal = self._start_d_goal  # the capped goal term's shaping starts from here
         self._objects_view = self.scenario.viewpoint.project(np.array([self._goal, self._distraction]))
         return self._observe()
 
@@ -373,7 +381,8 @@ class LegibleReachEnv(gym.Env):
             self._best_remaining, self._last_belief = best, belief
         info = reward_from_quantities(d_goal, math.hypot(offset[0], offset[1]),
                                       rotation_angle(quat, self._goal_quat), float(tip[2]), reward, belief, progress,
-                                      paid)
+                                      paid, self._last_d_goal)
+        self._last_d_goal = d_goal
         info["is_success"] = d_goal <= self.config.success_tolerance
         info["is_success_10cm"] = d_goal <= self.config.paper_success_tolerance
         info["time"] = self._steps * self._dt

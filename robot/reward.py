@@ -49,6 +49,22 @@ the progress. ``legibility_progress_rule`` says how (``PROGRESS_RULES``):
   towards the goal gains belief per unit of goal distance cheaply but late in time; ``"score"``
   pays it for that and ``"arc"`` does not (docs/planners.md).
 
+A third option changes Eq. 1's goal term so that it no longer charges a path by the second
+(``goal_distance_cap``, None by default: Eq. 1 as published). Eq. 1 charges a1 * d_goal every
+step, so under the arm's speed limits a path that swings out to be legible costs a1 * d_goal for
+every extra step it takes (docs/planners.md measured about four times what the progress term pays
+for the expert's geometry). With a cap c the goal term becomes
+
+    r_goal = -a1 * min(d_goal', c)                                         (every step)
+    r_goal_shaping = a1 * (max(d_goal - c, 0) - gamma * max(d_goal' - c, 0))   (potential-based)
+
+(d_goal before the step, d_goal' after it). Within c of the goal it is Eq. 1's term and the shaping
+is 0; farther away a step costs a1 * c whatever the distance, and the shaping, the potential
+Phi = -a1 * max(d_goal - c, 0) (Ng et al., 1999), keeps Eq. 1's pull of a1 per metre towards the
+goal while its discounted sum over an episode, a1 * (max(d_0 - c, 0) - gamma^T max(d_T - c, 0)),
+depends on where the path starts and ends and not on how long it takes. ``shaping_discount`` must
+be the learner's gamma (``SACConfig`` checks it) for that sum to telescope.
+
 ``bench/bench_reward_proxy.py`` measures how well each rule's integral stands for legibility to
 the goal under equal timing (docs/planners.md). Progress made where the observer leans towards
 the distraction (P < 0.5) costs reward. Every term is returned by name so the env can put it in ``info`` (as Gymnasium's
@@ -76,6 +92,8 @@ class RewardConfig:
     legibility_progress_weight: float = 0.0  # beyond the paper; W of r_prog (0 = off)
     legibility_progress_rule: str = "score"  # how r_prog pays a step (PROGRESS_RULES)
     legibility_rationality: float = 20.0  # the observer's beta, 1/m (LegibilityConfig's default)
+    goal_distance_cap: float | None = None  # beyond the paper; metres, c of r_goal (None = Eq. 1's a1 * d_goal)
+    shaping_discount: float = 0.95  # gamma of r_goal_shaping: the learner's (Table I's 0.95)
 
     def __post_init__(self) -> None:
         if self.legibility_weight < 0 or self.legibility_progress_weight < 0:
@@ -85,6 +103,10 @@ class RewardConfig:
                              f"got {self.legibility_progress_rule!r}")
         if self.legibility_rationality <= 0:
             raise ValueError(f"legibility_rationality must be positive, got {self.legibility_rationality}")
+        if self.goal_distance_cap is not None and not self.goal_distance_cap > 0:
+            raise ValueError(f"goal_distance_cap must be positive metres or None (Eq. 1), got {self.goal_distance_cap}")
+        if not 0 < self.shaping_discount <= 1:
+            raise ValueError(f"shaping_discount must lie in (0, 1], got {self.shaping_discount}")
 
     @property
     def needs_goal_belief(self) -> bool:
@@ -175,12 +197,16 @@ def indicator_penalty(x: float, threshold: float) -> float:
 
 def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, height: float,
                            config: RewardConfig = RewardConfig(), goal_belief: float | None = None,
-                           progress: float | None = None, progress_belief: float | None = None) -> dict[str, float]:
+                           progress: float | None = None, progress_belief: float | None = None,
+                           previous_d_goal: float | None = None) -> dict[str, float]:
     """Eq. 1 from its four raw quantities (the env computes them once per step and shares
     them with the observation), plus the legibility terms from the observer's ``goal_belief``
     when their weights are set; ``progress`` is the progress measure this step makes and
-    ``progress_belief`` the belief it is paid at (``progress_payment``; ``goal_belief`` if None)."""
-    reward_goal = -config.goal_weight * d_goal
+    ``progress_belief`` the belief it is paid at (``progress_payment``; ``goal_belief`` if None).
+    With ``goal_distance_cap`` set, the goal term is capped and shaped from ``previous_d_goal``,
+    the distance before the step."""
+    cap = config.goal_distance_cap
+    reward_goal = -config.goal_weight * (d_goal if cap is None else min(d_goal, cap))
     reward_distraction = config.distraction_weight * indicator_penalty(d_distract, config.distraction_radius)
     reward_rotation = -config.rotation_weight * e_rot
     reward_table = config.table_weight * indicator_penalty(height, config.table_height)
@@ -190,6 +216,11 @@ def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, heigh
         "reward_rotation": reward_rotation,
         "reward_table": reward_table,
     }
+    if cap is not None:
+        if previous_d_goal is None:
+            raise ValueError("the capped goal term needs the goal distance before the step")
+        terms["reward_goal_shaping"] = config.goal_weight * (
+            max(previous_d_goal - cap, 0.0) - config.shaping_discount * max(d_goal - cap, 0.0))
     if config.legibility_weight:
         if goal_belief is None:
             raise ValueError("the legibility term needs the observer's goal belief")
