@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planners.sac_runs import DATA, describe_training, recorded_env
+from planners.sac_runs import DATA, describe_training, recorded_env, recorded_settings
 from robot.env import EnvConfig
 
 DEFAULT_CURVES_ROOT = DATA / "sac-v1"  # the shipped runs of the paper's `sac`: seed*/curve.csv
@@ -30,7 +30,7 @@ def learning_curves_title(root: Path, curves: dict[str, list[dict[str, float]]],
     early; wrapped to lines of ``width`` characters so that the figure does not clip it."""
     envs = [recorded_env(root / run) or EnvConfig() for run in curves]  # no config.json: the current env
     env_ids = sorted({env.env_id for env in envs})
-    trainings = sorted({describe_training(env) for env in envs})
+    trainings = sorted({describe_training(env, recorded_settings(root / run)) for env, run in zip(envs, curves, strict=True)})
     title = f"SAC on {' and '.join(env_ids)} ({'; '.join(trainings)}), mean ± SD over {len(curves)} seed(s)"
     # A seed that stopped early (resume it to fill the curve); a gap inside a run (a resume's
     # refill counts as steps, so the evaluation after it falls on another step) is not one.

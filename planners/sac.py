@@ -24,6 +24,7 @@ from planners.sac_runs import (  # noqa: F401 (RUN_FOLDERS, RUN_CONFIG, ...: whe
     DEMOS_SUFFIX,
     RUN_CONFIG,
     RUN_FOLDERS,
+    TRAINING_KEYS,
     RunFolderError,
     check_run_folder,
     default_run_dir,
@@ -206,7 +207,7 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
 
         DemoLibrary.load(config.demonstrations)
     out_dir = Path(out_dir) if out_dir else default_run_dir(config.env, seed, demos=bool(config.demonstrations))
-    check_run_folder(config.env, out_dir, resume)
+    check_run_folder(config.env, out_dir, resume, {key: getattr(config, key) for key in TRAINING_KEYS})
     out_dir.mkdir(parents=True, exist_ok=True)
     buffer_path = out_dir / "replay_buffer.pkl"  # large; git-ignored, kept for --resume
     curve_path = out_dir / "curve.csv"

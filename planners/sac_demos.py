@@ -195,7 +195,7 @@ def cached_demonstration_transitions(directory: str | Path, env_config: EnvConfi
     import hashlib
     import json
 
-    from robot.files import jsonable
+    from robot.files import atomic_write, jsonable
     from robot.paths import runtime_dir
 
     directory = Path(directory)
@@ -211,10 +211,8 @@ def cached_demonstration_transitions(directory: str | Path, env_config: EnvConfi
         with np.load(cache) as z:
             return DemoTransitions(*(z[name] for name in _FIELDS))
     out = demonstration_transitions(directory, env_config, viewpoints, config, max_tracking_error)
-    cache.parent.mkdir(parents=True, exist_ok=True)
-    tmp = cache.with_suffix(".tmp.npz")
-    np.savez_compressed(tmp, **{name: getattr(out, name) for name in _FIELDS})
-    tmp.replace(cache)
+    # Seeds of one kind started together replay at once: each writes through its own temporary file.
+    atomic_write(cache, lambda f: np.savez_compressed(f, **{name: getattr(out, name) for name in _FIELDS}))
     return out
 
 

@@ -28,6 +28,7 @@ RUN_FOLDERS = {"v1": "sac-v1", "v0": "sac", "legible": "sac-legible", "legible-p
                "legible-progress-trapezoid": "sac-legible-trapezoid", "legible-progress-score": "sac-legible-score",
                "legible-progress-arc": "sac-legible-arc", "legible-progress-arc-goal-cap": "sac-legible-arc-capped",
                "continuous": "sac-continuous", "continuous-legible-progress-score": "sac-continuous-score"}
+PAPER_GAMMA = 0.95  # Table I's discount
 RUN_CONFIG = "config.json"  # in each run's folder: what it was trained with (train_sac)
 # The env settings a policy's behaviour depends on; sampling and reward only shape training.
 DYNAMICS_KEYS = ("version", "frame_skip", "max_steps", "gravity_compensation", "velocity_scale", "torque_scale",
@@ -59,8 +60,10 @@ def run_kind(env: EnvConfig) -> str:
     return kind
 
 
-def describe_training(env: EnvConfig) -> str:
-    """What a run on ``env`` was rewarded for and shown, in words (figure titles, reports)."""
+def describe_training(env: EnvConfig, settings: dict[str, Any] | None = None) -> str:
+    """What a run on ``env`` was rewarded for and shown, in words (figure titles, reports); with
+    the run's ``settings`` (its config.json, ``recorded_settings``) also the demonstrations it
+    learned from and a discount other than Table I's 0.95."""
     reward = env.reward
     words = "Eq. 1"
     if reward.legibility_weight:
@@ -71,6 +74,11 @@ def describe_training(env: EnvConfig) -> str:
         words += f", goal term capped at {reward.goal_distance_cap * 100:g} cm and shaped"
     if env.sampling.viewpoint_range is not None:
         words += ", continuous viewpoints"
+    settings = settings or {}
+    if settings.get("gamma", PAPER_GAMMA) != PAPER_GAMMA:
+        words += f", gamma {settings['gamma']:g}"
+    if settings.get("demonstrations"):
+        words += f", with demonstrations ({Path(settings['demonstrations']).name})"
     return words
 
 
@@ -87,6 +95,15 @@ def recorded_env(run_dir: str | Path) -> EnvConfig | None:
     """The whole env a run was trained on, from its ``config.json`` (None when it has none); a
     config that names no ``version`` means ``LegibleReach-v0`` (``EnvConfig.from_dict``)."""
     return _read_env(Path(run_dir) / RUN_CONFIG)
+
+
+def recorded_settings(run_dir: str | Path) -> dict[str, Any]:
+    """A run's config.json as written (its SACConfig, seed and steps); {} when it has none or it
+    cannot be read (``recorded_env`` says why)."""
+    try:
+        return dict(json.loads((Path(run_dir) / RUN_CONFIG).read_text()))
+    except (OSError, ValueError, TypeError):
+        return {}
 
 
 def run_env_config(run_dir: str | Path) -> EnvConfig:
@@ -109,36 +126,60 @@ def _read_env(path: Path, keys: tuple[str, ...] | None = None) -> EnvConfig | No
         raise RunFolderError(f"{path} cannot be read ({err}); retrain or delete it") from err
 
 
-def check_run_folder(env: EnvConfig, folder: str | Path, resume: bool) -> None:
+# The learner's settings a run keeps from its start: SAC.load restores the saved ones whatever the
+# config says, and the demonstrations are shown again from the library the config names, so a
+# resume that names others would go on with a mixture while config.json recorded only the new ones.
+TRAINING_KEYS = ("gamma", "learning_rate", "batch_size", "tau", "net_arch", "demonstrations", "demo_fraction",
+                 "demo_viewpoints")
+
+
+def check_run_folder(env: EnvConfig, folder: str | Path, resume: bool, training: dict[str, Any] | None = None) -> None:
     """Raise ``RunFolderError`` before a training on ``env`` resumes or overwrites a run in
-    ``folder`` that learned on another env (say, another weight of the same reward term)."""
+    ``folder`` that learned on another env (say, another weight of the same reward term), or,
+    given ``training`` (``TRAINING_KEYS`` of the new run's ``SACConfig``), with other learner
+    settings or demonstrations (a run recorded before demonstrations existed had none)."""
     folder = Path(folder)
     recorded = recorded_env(folder)
     if recorded is None:
         return
     differing = differing_fields(recorded, env)
+    if training:
+        settings = json.loads((folder / RUN_CONFIG).read_text())
+        for key, wanted in training.items():
+            before = settings.get(key, None if key == "demonstrations" else wanted)
+            if key == "demonstrations" and before is not None and wanted is not None:
+                before, wanted = Path(before), Path(wanted)
+            elif isinstance(before, list):
+                before = _tuples_of(before)
+            if not _same(before, wanted):
+                differing.append(key)
     if differing:
         what = "resuming it would go on" if resume else "starting here would overwrite it"
-        raise RunFolderError(f"{folder} holds a run trained on another env ({', '.join(differing)} differ); {what} "
+        raise RunFolderError(f"{folder} holds a run trained on another env or with other settings "
+                             f"({', '.join(differing)} differ); {what} "
                              "with a different one. Give the same options as that run, or another --out for this one.")
 
 
+def _tuples_of(value: Any) -> Any:
+    return tuple(_tuples_of(v) for v in value) if isinstance(value, list) else value
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Equal, with floats as config.json rounds them (older runs wrote pi as 3.14159)."""
+    if isinstance(a, float) and isinstance(b, float):
+        return math.isclose(a, b, rel_tol=1e-5, abs_tol=1e-9)
+    if isinstance(a, tuple) and isinstance(b, tuple):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    return bool(a == b)
+
+
 def differing_fields(recorded: Any, wanted: Any, prefix: str = "") -> list[str]:
-    """The fields of two (nested) config dataclasses that differ; floats as config.json rounds
-    them (older runs wrote pi as 3.14159) count as equal."""
-
-    def same(a: Any, b: Any) -> bool:
-        if isinstance(a, float) and isinstance(b, float):
-            return math.isclose(a, b, rel_tol=1e-5, abs_tol=1e-9)
-        if isinstance(a, tuple) and isinstance(b, tuple):
-            return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
-        return bool(a == b)
-
+    """The fields of two (nested) config dataclasses that differ (``_same``)."""
     out: list[str] = []
     for f in fields(wanted):
         a, b = getattr(recorded, f.name), getattr(wanted, f.name)
         if is_dataclass(a) and is_dataclass(b):
             out += differing_fields(a, b, f"{prefix}{f.name}.")
-        elif not same(a, b):
+        elif not _same(a, b):
             out.append(prefix + f.name)
     return out

@@ -251,6 +251,11 @@ def test_learning_curves_are_titled_with_the_env_and_the_reward_the_runs_trained
     config["env"]["reward"].update(legibility_progress_weight=150.0, legibility_progress_rule="score")
     (scored / "config.json").write_text(json.dumps(config))
     assert "(Eq. 1 + progress legibility term 150 (score rule))" in title(scored.parent)
+    config.update(gamma=0.99, demonstrations="data/demos-views")
+    config["env"]["reward"].update(goal_distance_cap=0.02, shaping_discount=0.99)
+    (scored / "config.json").write_text(json.dumps(config))
+    assert ("(Eq. 1 + progress legibility term 150 (score rule), goal term capped at 2 cm and shaped, gamma 0.99, "
+            "with demonstrations (demos-views))") in title(scored.parent)
     old = tmp_path / "seed0"  # a run from before v1: its config.json names no version
     old.mkdir()
     shutil.copy(out / "curve.csv", old / "curve.csv")
@@ -397,3 +402,37 @@ def test_a_progress_reward_run_records_its_reward_and_its_planner_runs_on_it(tmp
         assert planner.env.config == replace(EnvConfig(), reward=planner.env.config.reward)
         trajectory = planner.plan(Scenario.on_the_way("side"))
         assert trajectory.planner == name and len(trajectory) > 1
+
+
+def test_a_run_resumes_only_with_the_learner_settings_and_demonstrations_it_started_with(tmp_path):
+    """SAC.load keeps a run's saved discount and the demonstrations are shown again from the
+    library the new config names: resuming a run with others is refused, naming them; a run
+    recorded before demonstrations existed had none, and a library path with a trailing slash is
+    the same library."""
+    import json
+    from dataclasses import asdict, replace
+
+    from planners.sac_runs import TRAINING_KEYS, RunFolderError, check_run_folder
+    from robot.files import jsonable
+
+    def settings(config):
+        return {key: getattr(config, key) for key in TRAINING_KEYS}
+
+    with_demos = replace(TINY, demonstrations="data/demos-views")
+    run = tmp_path / "seed0"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps({"seed": 0, **jsonable(asdict(with_demos))}))
+    check_run_folder(with_demos.env, run, True, settings(replace(with_demos, demonstrations="data/demos-views/")))
+    for other, key in ((replace(with_demos, demonstrations=None), "demonstrations"),
+                       (replace(with_demos, demo_fraction=0.25), "demo_fraction"),
+                       (replace(with_demos, gamma=0.99), "gamma")):
+        for resume in (True, False):
+            with pytest.raises(RunFolderError, match=f"other settings \\({key} differ"):
+                check_run_folder(other.env, run, resume, settings(other))
+    recorded = {"seed": 0, **jsonable(asdict(TINY))}
+    for key in ("demonstrations", "demo_fraction", "demo_viewpoints"):
+        del recorded[key]  # as runs before session 10 wrote it
+    (run / "config.json").write_text(json.dumps(recorded))
+    check_run_folder(TINY.env, run, True, settings(TINY))
+    with pytest.raises(RunFolderError, match="demonstrations"):
+        check_run_folder(TINY.env, run, True, settings(with_demos))

@@ -109,6 +109,7 @@ def test_replays_are_cached_under_a_key_of_what_they_depend_on(tiny_library, tmp
     assert np.array_equal(first.actions, again.actions) and len(list(cache.glob("*.npz"))) == 1
     side_only = cached_demonstration_transitions(tiny_library, ARC, viewpoints=("side",), cache_dir=cache)
     assert len(side_only) == ARC.max_steps and len(list(cache.glob("*.npz"))) == 2
+    assert sorted(p.name.startswith(".") for p in cache.iterdir()) == [False, False], "no temporary file is left"
     with pytest.raises(ValueError, match="no demonstrations"):
         cached_demonstration_transitions(tiny_library, ARC, viewpoints=("-45,30",), cache_dir=cache)
 

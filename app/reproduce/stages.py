@@ -110,7 +110,7 @@ def evaluation(cache: StageCache, config: ReproduceConfig, artefacts: Artefacts)
 # ---------------------------------------------------------------------- learning curves
 def run_label(root: Path) -> str:
     """A run family in words: its folder, environment version, reward, seeds."""
-    from planners.sac_runs import RunFolderError, describe_training, recorded_env
+    from planners.sac_runs import RunFolderError, describe_training, recorded_env, recorded_settings
     from robot.env import EnvConfig
 
     configs = sorted(root.glob("seed*/config.json"))
@@ -118,7 +118,8 @@ def run_label(root: Path) -> str:
         env = (recorded_env(configs[0].parent) if configs else None) or EnvConfig()
     except RunFolderError as err:  # a label is no reason to stop the report
         return f"{root.name} (config.json unreadable: {err})"
-    return f"{root.name} ({env.env_id}, {describe_training(env)})"
+    settings = recorded_settings(configs[0].parent) if configs else {}
+    return f"{root.name} ({env.env_id}, {describe_training(env, settings)})"
 
 
 def curves(cache: StageCache, config: ReproduceConfig, artefacts: Artefacts) -> dict:
