@@ -1,0 +1,97 @@
+"""How much a reward charges the expert's slower, more legible geometry against a policy's own path.
+
+For the first ``--scenes`` side (or top) demonstrations of a library, the recording is replayed in
+``LegibleReach-v1`` as SAC is shown it (``planners.sac_demos.track_demonstration``: toppra at 0.8
+of the arm's limits, then followed with torque actions), and a policy (by default the shipped
+``sac-arc-demos``) is rolled out on the same scene. Both action sequences are then stepped again
+under each reward variant, and the script prints the mean return per variant, undiscounted and
+discounted from the first step with ``--gamma`` (what SAC maximises), with its terms, and the
+replay's lead over the policy. A reward under which the policy's return beats the replay's pays
+the policy to stay off the expert's path (docs/planners.md, "A goal term that does not charge by
+the second").
+
+Variants: Eq. 1 with the ``arc`` progress term (W = 150: ``sac-arc``'s reward), and the same with
+the goal term capped at 2 cm and 1 cm (``RewardConfig.goal_distance_cap``, shaped with ``--gamma``).
+
+    .venv/bin/python bench/bench_reward_time_pressure.py [--view side] [--scenes 12] [--gamma 0.99]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import numpy as np  # noqa: E402
+
+
+def main() -> None:
+    from planners.demos import DemoLibrary
+    from planners.sac import ARC_DEMOS_POLICY, load_policy
+    from planners.sac_demos import track_demonstration
+    from robot.env import EnvConfig, LegibleReachEnv
+    from robot.reward import RewardConfig
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--view", default="side", choices=("side", "top"))
+    parser.add_argument("--scenes", type=int, default=12, help="demonstrations (scenes) of the view")
+    parser.add_argument("--gamma", type=float, default=0.99, help="discount of the returns and of the shaping")
+    parser.add_argument("--demos", default="data/demos-views", help="demonstration library")
+    parser.add_argument("--policy", default=str(ARC_DEMOS_POLICY), help="SAC policy to compare with")
+    args = parser.parse_args()
+
+    base = RewardConfig(legibility_progress_weight=150.0, legibility_progress_rule="arc")
+    variants = {"Eq. 1 + arc 150": base,
+                "goal capped 2 cm": replace(base, goal_distance_cap=0.02, shaping_discount=args.gamma),
+                "goal capped 1 cm": replace(base, goal_distance_cap=0.01, shaping_discount=args.gamma)}
+    library = DemoLibrary.load(args.demos)
+    demos = [d for d in library.all() if d.scenario.viewpoint.label == args.view][: args.scenes]
+    model = load_policy(args.policy)
+    discounts = args.gamma ** np.arange(EnvConfig().max_steps)
+
+    def returns(actions, scenario, qpos, reward):
+        env = LegibleReachEnv(EnvConfig(reward=reward))
+        env.reset(options={"scenario": scenario, "qpos": qpos})
+        rewards, terms = [], {}
+        for action in actions:
+            *_, info = env.step(action)
+            rewards.append(info["reward"])
+            for key, value in info.items():
+                if key.startswith("reward_"):
+                    terms[key[7:]] = terms.get(key[7:], 0.0) + value
+        rewards = np.array(rewards)
+        return float(rewards.sum()), float(rewards @ discounts[: len(rewards)]), terms
+
+    results: dict[str, dict[str, list]] = {name: {"replay": [], "policy": []} for name in variants}
+    for demo in demos:
+        replay = track_demonstration(demo, EnvConfig(reward=base))
+        env = LegibleReachEnv(EnvConfig(reward=base))
+        obs, _ = env.reset(options={"scenario": demo.scenario})
+        start, actions = env.data.qpos[:6].copy(), []
+        for _ in range(env.config.max_steps):
+            action, _ = model.predict(obs, deterministic=True)
+            actions.append(action)
+            obs, *_ = env.step(action)
+        for name, reward in variants.items():
+            results[name]["replay"].append(returns(replay.actions, demo.scenario, replay.observations[0][:6], reward))
+            results[name]["policy"].append(returns(actions, demo.scenario, start, reward))
+
+    print(f"{len(demos)} {args.view} scenes, gamma {args.gamma}; policy {args.policy}")
+    for name in variants:
+        lead = []
+        for who in ("replay", "policy"):
+            rows = results[name][who]
+            total, discounted = np.mean([r[0] for r in rows]), np.mean([r[1] for r in rows])
+            lead.append(discounted)
+            terms = ", ".join(f"{k} {np.mean([r[2][k] for r in rows]):+.2f}" for k in rows[0][2])
+            print(f"  {name:18s} {who:7s} return {total:+7.2f}  discounted {discounted:+7.2f}  ({terms})")
+        print(f"  {name:18s} replay's discounted lead over the policy: {lead[0] - lead[1]:+.2f}")
+
+
+if __name__ == "__main__":
+    main()
