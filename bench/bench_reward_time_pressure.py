@@ -32,8 +32,9 @@ import numpy as np  # noqa: E402
 
 def main() -> None:
     from planners.demos import DemoLibrary
-    from planners.sac import ARC_DEMOS_POLICY, load_policy
+    from planners.sac import load_policy
     from planners.sac_demos import track_demonstration
+    from planners.sac_variants import ARC_DEMOS_POLICY
     from robot.env import EnvConfig, LegibleReachEnv
     from robot.reward import RewardConfig
 

@@ -21,24 +21,24 @@ SHIPPED = {
     "sac": "planners.sac:SACPlanner",
     "rlmix": "planners.sac:RLMixPlanner",
     # Beyond the paper: SAC with the legibility reward term (robot.reward), and its ablation.
-    "sac-legible": "planners.sac:SACLegiblePlanner",
-    "rlmix-legible": "planners.sac:RLMixLegiblePlanner",
+    "sac-legible": "planners.sac_variants:SACLegiblePlanner",
+    "rlmix-legible": "planners.sac_variants:RLMixLegiblePlanner",
     # ... with the legibility term paid per unit of progress instead of per step, and its ablation.
-    "sac-progress": "planners.sac:SACLegibleProgressPlanner",
-    "rlmix-progress": "planners.sac:RLMixLegibleProgressPlanner",
+    "sac-progress": "planners.sac_variants:SACLegibleProgressPlanner",
+    "rlmix-progress": "planners.sac_variants:RLMixLegibleProgressPlanner",
     # ... the same term with progress weighted as the legibility score weights it under equal
     # timing (its default rule, "score"), and its ablation.
-    "sac-score": "planners.sac:SACScorePlanner",
-    "rlmix-score": "planners.sac:RLMixScorePlanner",
+    "sac-score": "planners.sac_variants:SACScorePlanner",
+    "rlmix-score": "planners.sac_variants:RLMixScorePlanner",
     # ... the same term with progress measured along the path travelled (rule "arc"), as equal
     # timing measures it, and its ablation.
-    "sac-arc": "planners.sac:SACArcPlanner",
-    "rlmix-arc": "planners.sac:RLMixArcPlanner",
+    "sac-arc": "planners.sac_variants:SACArcPlanner",
+    "rlmix-arc": "planners.sac_variants:RLMixArcPlanner",
     # ... the same reward, learnt with the expert's demonstrations in half of every batch.
-    "sac-arc-demos": "planners.sac:SACArcDemosPlanner",
-    "rlmix-arc-demos": "planners.sac:RLMixArcDemosPlanner",
+    "sac-arc-demos": "planners.sac_variants:SACArcDemosPlanner",
+    "rlmix-arc-demos": "planners.sac_variants:RLMixArcDemosPlanner",
     # SAC trained on continuous viewpoints (azimuth x elevation), for views beyond side and top.
-    "sac-continuous": "planners.sac:SACContinuousPlanner",
+    "sac-continuous": "planners.sac_variants:SACContinuousPlanner",
 }
 PLANNER_NAMES = tuple(SHIPPED)
 

@@ -386,7 +386,7 @@ def test_a_progress_reward_run_records_its_reward_and_its_planner_runs_on_it(tmp
     import json
     from dataclasses import replace
 
-    from planners.sac import SACArcPlanner, SACLegibleProgressPlanner, SACScorePlanner
+    from planners.sac_variants import SACArcPlanner, SACLegibleProgressPlanner, SACScorePlanner
     from robot.reward import RewardConfig
 
     config = replace(TINY, env=EnvConfig(reward=RewardConfig(legibility_progress_weight=100.0)))

@@ -119,7 +119,8 @@ def test_training_with_demonstrations_keeps_them_through_a_resume(tiny_library, 
 
     from stable_baselines3 import SAC
 
-    from planners.sac import SACArcDemosPlanner, train_sac
+    from planners.sac import train_sac
+    from planners.sac_variants import SACArcDemosPlanner
     from robot.scenario import Scenario
     from tests.test_sac import TINY
 

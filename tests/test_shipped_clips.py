@@ -9,7 +9,8 @@ from study_helpers import fast_study
 
 from planners import registry
 from planners.demos import DEFAULT_DEMOS_DIR
-from planners.sac import DEFAULT_POLICY, RUN_CONFIG, RLMixLegiblePlanner, SACLegiblePlanner
+from planners.sac import DEFAULT_POLICY, RUN_CONFIG
+from planners.sac_variants import RLMixLegiblePlanner, SACLegiblePlanner
 from planners.straight import StraightPlanner
 from study.catalogue import build_catalogue
 from study.clip_pipeline import assignment_colors

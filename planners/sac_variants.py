@@ -1,0 +1,119 @@
+"""The SAC planners beyond the paper: each runs seed 0 of its own kind of training run
+(``planners.sac_runs.RUN_FOLDERS``), and has its RL-Mix (told the other viewpoint), except the
+continuous-viewpoint policy, whose RL-Mix is not defined beyond side and top."""
+
+from __future__ import annotations
+
+from planners.sac import RLMixPlanner, SACPlanner
+from planners.sac_runs import DATA, DEMOS_SUFFIX, RUN_FOLDERS
+
+LEGIBLE_POLICY = DATA / RUN_FOLDERS["legible"] / "seed0" / "policy.zip"
+LEGIBLE_TRAIN_HINT = "legible train sac --seed 0 --legibility-weight 4"
+PROGRESS_POLICY = DATA / RUN_FOLDERS["legible-progress"] / "seed0" / "policy.zip"
+PROGRESS_TRAIN_HINT = "legible train sac --seed 0 --legibility-progress-weight 100 --legibility-progress-rule end"
+SCORE_POLICY = DATA / RUN_FOLDERS["legible-progress-score"] / "seed0" / "policy.zip"
+SCORE_TRAIN_HINT = "legible train sac --seed 0 --legibility-progress-weight 150"
+ARC_POLICY = DATA / RUN_FOLDERS["legible-progress-arc"] / "seed0" / "policy.zip"
+ARC_TRAIN_HINT = "legible train sac --seed 0 --legibility-progress-weight 150 --legibility-progress-rule arc"
+ARC_DEMOS_POLICY = DATA / (RUN_FOLDERS["legible-progress-arc"] + DEMOS_SUFFIX) / "seed0" / "policy.zip"
+ARC_DEMOS_TRAIN_HINT = ARC_TRAIN_HINT + " --demos data/demos-views"
+CONTINUOUS_POLICY = DATA / RUN_FOLDERS["continuous"] / "seed0" / "policy.zip"
+CONTINUOUS_TRAIN_HINT = "legible train sac --seed 0 --continuous-views"
+
+
+class SACLegiblePlanner(SACPlanner):
+    """SAC trained with the legibility reward term beside Eq. 1 (beyond the paper,
+    ``RewardConfig.legibility_weight``), on LegibleReach-v1."""
+
+    name = "sac-legible"
+    default_policy = LEGIBLE_POLICY
+    train_hint = LEGIBLE_TRAIN_HINT
+
+
+class RLMixLegiblePlanner(RLMixPlanner):
+    """``sac-legible``'s ablation: told the other viewpoint."""
+
+    name = "rlmix-legible"
+    default_policy = LEGIBLE_POLICY
+    train_hint = LEGIBLE_TRAIN_HINT
+
+
+class SACLegibleProgressPlanner(SACPlanner):
+    """SAC trained with the legibility term paid per unit of progress beside Eq. 1 (beyond the
+    paper, ``RewardConfig.legibility_progress_weight``), by the term's first rule (``"end"``: the
+    belief at each step's end, progress weighted uniformly), on LegibleReach-v1."""
+
+    name = "sac-progress"
+    default_policy = PROGRESS_POLICY
+    train_hint = PROGRESS_TRAIN_HINT
+
+
+class RLMixLegibleProgressPlanner(RLMixPlanner):
+    """``sac-progress``'s ablation: told the other viewpoint."""
+
+    name = "rlmix-progress"
+    default_policy = PROGRESS_POLICY
+    train_hint = PROGRESS_TRAIN_HINT
+
+
+class SACScorePlanner(SACPlanner):
+    """SAC trained with the progress legibility term under its default rule (``"score"``:
+    progress weighted as legibility under equal timing weights it, the belief integrated against
+    that weight over each step; weight 150) beside Eq. 1, on LegibleReach-v1 (beyond the paper)."""
+
+    name = "sac-score"
+    default_policy = SCORE_POLICY
+    train_hint = SCORE_TRAIN_HINT
+
+
+class RLMixScorePlanner(RLMixPlanner):
+    """``sac-score``'s ablation: told the other viewpoint."""
+
+    name = "rlmix-score"
+    default_policy = SCORE_POLICY
+    train_hint = SCORE_TRAIN_HINT
+
+
+class SACArcPlanner(SACPlanner):
+    """SAC trained with the progress legibility term under the rule ``"arc"`` (progress measured
+    along the path travelled, as equal timing measures it; weight 150) beside Eq. 1, on
+    LegibleReach-v1 (beyond the paper)."""
+
+    name = "sac-arc"
+    default_policy = ARC_POLICY
+    train_hint = ARC_TRAIN_HINT
+
+
+class RLMixArcPlanner(RLMixPlanner):
+    """``sac-arc``'s ablation: told the other viewpoint."""
+
+    name = "rlmix-arc"
+    default_policy = ARC_POLICY
+    train_hint = ARC_TRAIN_HINT
+
+
+class SACArcDemosPlanner(SACPlanner):
+    """``sac-arc``'s reward, with the expert's demonstrations replayed into half of every batch
+    (``planners.sac_demos``; beyond the paper)."""
+
+    name = "sac-arc-demos"
+    default_policy = ARC_DEMOS_POLICY
+    train_hint = ARC_DEMOS_TRAIN_HINT
+
+
+class RLMixArcDemosPlanner(RLMixPlanner):
+    """``sac-arc-demos``'s ablation: told the other viewpoint."""
+
+    name = "rlmix-arc-demos"
+    default_policy = ARC_DEMOS_POLICY
+    train_hint = ARC_DEMOS_TRAIN_HINT
+
+
+class SACContinuousPlanner(SACPlanner):
+    """SAC (Eq. 1, LegibleReach-v1) trained on viewpoints drawn over azimuth and elevation
+    (``robot.viewpoint.ViewpointRange``) instead of side and top: the policy to run from a
+    viewpoint the two-view policy never saw."""
+
+    name = "sac-continuous"
+    default_policy = CONTINUOUS_POLICY
+    train_hint = CONTINUOUS_TRAIN_HINT
