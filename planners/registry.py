@@ -37,6 +37,10 @@ SHIPPED = {
     # ... the same reward, learnt with the expert's demonstrations in half of every batch.
     "sac-arc-demos": "planners.sac_variants:SACArcDemosPlanner",
     "rlmix-arc-demos": "planners.sac_variants:RLMixArcDemosPlanner",
+    # ... with the goal term capped at 2 cm and shaped, and gamma 0.99: time no longer trades
+    # against legibility (robot.reward's goal_distance_cap).
+    "sac-capped": "planners.sac_variants:SACCappedPlanner",
+    "rlmix-capped": "planners.sac_variants:RLMixCappedPlanner",
     # SAC trained on continuous viewpoints (azimuth x elevation), for views beyond side and top.
     "sac-continuous": "planners.sac_variants:SACContinuousPlanner",
 }

@@ -17,6 +17,9 @@ ARC_POLICY = DATA / RUN_FOLDERS["legible-progress-arc"] / "seed0" / "policy.zip"
 ARC_TRAIN_HINT = "legible train sac --seed 0 --legibility-progress-weight 150 --legibility-progress-rule arc"
 ARC_DEMOS_POLICY = DATA / (RUN_FOLDERS["legible-progress-arc"] + DEMOS_SUFFIX) / "seed0" / "policy.zip"
 ARC_DEMOS_TRAIN_HINT = ARC_TRAIN_HINT + " --demos data/demos-views"
+CAPPED_POLICY = DATA / (RUN_FOLDERS["legible-progress-arc-goal-cap"] + DEMOS_SUFFIX) / "seed0" / "policy.zip"
+CAPPED_TRAIN_HINT = ("legible train sac --seed 0 --gamma 0.99 --legibility-progress-weight 150 "
+                     "--legibility-progress-rule arc --goal-distance-cap 0.02 --demos data/demos-views")
 CONTINUOUS_POLICY = DATA / RUN_FOLDERS["continuous"] / "seed0" / "policy.zip"
 CONTINUOUS_TRAIN_HINT = "legible train sac --seed 0 --continuous-views"
 
@@ -107,6 +110,24 @@ class RLMixArcDemosPlanner(RLMixPlanner):
     name = "rlmix-arc-demos"
     default_policy = ARC_DEMOS_POLICY
     train_hint = ARC_DEMOS_TRAIN_HINT
+
+
+class SACCappedPlanner(SACPlanner):
+    """``sac-arc-demos`` with Eq. 1's goal term capped at 2 cm and shaped
+    (``RewardConfig.goal_distance_cap``) and gamma 0.99, so that neither the goal term nor the
+    discount charges a longer, more legible path by the second (beyond the paper)."""
+
+    name = "sac-capped"
+    default_policy = CAPPED_POLICY
+    train_hint = CAPPED_TRAIN_HINT
+
+
+class RLMixCappedPlanner(RLMixPlanner):
+    """``sac-capped``'s ablation: told the other viewpoint."""
+
+    name = "rlmix-capped"
+    default_policy = CAPPED_POLICY
+    train_hint = CAPPED_TRAIN_HINT
 
 
 class SACContinuousPlanner(SACPlanner):
