@@ -11,9 +11,16 @@ the policy to stay off the expert's path (docs/planners.md, "A goal term that do
 the second").
 
 Variants: Eq. 1 with the ``arc`` progress term (W = 150: ``sac-arc``'s reward), and the same with
-the goal term capped at 2 cm and 1 cm (``RewardConfig.goal_distance_cap``, shaped with ``--gamma``).
+the goal term capped at 2 cm and 1 cm (``RewardConfig.goal_distance_cap``, shaped with ``--gamma``),
+and capped at 2 cm with a cost of ``--path-weight`` per metre the tool tip travels (not in the
+env yet: added here from the tool-tip path, step by step). ``--also FILE`` rolls out one more
+policy or checkpoint (``config.json`` beside it) on the same scenes, e.g. a run whose policy
+learned to wander: under the ``arc`` rule the progress s / (s + d_goal) grows with the path
+travelled s, so without Eq. 1's cost per step a long wander where the observer leans towards the
+goal is paid as progress (docs/planners.md).
 
     .venv/bin/python bench/bench_reward_time_pressure.py [--view side] [--scenes 12] [--gamma 0.99]
+        [--also data/sac-legible-arc-capped-demos/seed0/checkpoint.zip] [--path-weight 15]
 """
 
 from __future__ import annotations
@@ -44,54 +51,73 @@ def main() -> None:
     parser.add_argument("--gamma", type=float, default=0.99, help="discount of the returns and of the shaping")
     parser.add_argument("--demos", default="data/demos-views", help="demonstration library")
     parser.add_argument("--policy", default=str(ARC_DEMOS_POLICY), help="SAC policy to compare with")
+    parser.add_argument("--also", help="one more policy or checkpoint to roll out on the same scenes")
+    parser.add_argument("--path-weight", type=float, default=15.0, help="cost per metre travelled, 1/m")
     args = parser.parse_args()
 
     base = RewardConfig(legibility_progress_weight=150.0, legibility_progress_rule="arc")
     variants = {"Eq. 1 + arc 150": base,
                 "goal capped 2 cm": replace(base, goal_distance_cap=0.02, shaping_discount=args.gamma),
-                "goal capped 1 cm": replace(base, goal_distance_cap=0.01, shaping_discount=args.gamma)}
+                "goal capped 1 cm": replace(base, goal_distance_cap=0.01, shaping_discount=args.gamma),
+                f"capped 2 cm + path {args.path_weight:g}/m": replace(base, goal_distance_cap=0.02,
+                                                                      shaping_discount=args.gamma)}
+    path_weights = {name: (args.path_weight if name.startswith("capped 2 cm + path") else 0.0) for name in variants}
     library = DemoLibrary.load(args.demos)
     demos = [d for d in library.all() if d.scenario.viewpoint.label == args.view][: args.scenes]
-    model = load_policy(args.policy)
+    actors = {"policy": load_policy(args.policy)}
+    if args.also:
+        actors["also"] = load_policy(args.also)
     discounts = args.gamma ** np.arange(EnvConfig().max_steps)
 
-    def returns(actions, scenario, qpos, reward):
+    def returns(actions, scenario, qpos, reward, path_weight):
         env = LegibleReachEnv(EnvConfig(reward=reward))
         env.reset(options={"scenario": scenario, "qpos": qpos})
-        rewards, terms = [], {}
+        tip = env.tool_tip()[0]
+        rewards, terms = [], {"path": 0.0} if path_weight else {}
         for action in actions:
             *_, info = env.step(action)
-            rewards.append(info["reward"])
+            travelled = float(np.linalg.norm(env.tool_tip()[0] - tip))
+            tip = env.tool_tip()[0]
+            rewards.append(info["reward"] - path_weight * travelled)
             for key, value in info.items():
                 if key.startswith("reward_"):
                     terms[key[7:]] = terms.get(key[7:], 0.0) + value
-        rewards = np.array(rewards)
-        return float(rewards.sum()), float(rewards @ discounts[: len(rewards)]), terms
+            if path_weight:
+                terms["path"] -= path_weight * travelled
+        per_step = np.array(rewards)
+        return float(per_step.sum()), float(per_step @ discounts[: len(per_step)]), terms
 
-    results: dict[str, dict[str, list]] = {name: {"replay": [], "policy": []} for name in variants}
-    for demo in demos:
-        replay = track_demonstration(demo, EnvConfig(reward=base))
+    def rollout_actions(model, scenario):
         env = LegibleReachEnv(EnvConfig(reward=base))
-        obs, _ = env.reset(options={"scenario": demo.scenario})
+        obs, _ = env.reset(options={"scenario": scenario})
         start, actions = env.data.qpos[:6].copy(), []
         for _ in range(env.config.max_steps):
             action, _ = model.predict(obs, deterministic=True)
             actions.append(action)
             obs, *_ = env.step(action)
-        for name, reward in variants.items():
-            results[name]["replay"].append(returns(replay.actions, demo.scenario, replay.observations[0][:6], reward))
-            results[name]["policy"].append(returns(actions, demo.scenario, start, reward))
+        return start, actions
 
-    print(f"{len(demos)} {args.view} scenes, gamma {args.gamma}; policy {args.policy}")
+    who_all = ("replay", *actors)
+    results: dict[str, dict[str, list]] = {name: {who: [] for who in who_all} for name in variants}
+    for demo in demos:
+        replay = track_demonstration(demo, EnvConfig(reward=base))
+        runs = {"replay": (replay.observations[0][:6], replay.actions)}
+        runs.update({who: rollout_actions(model, demo.scenario) for who, model in actors.items()})
+        for name, reward in variants.items():
+            for who, (start, actions) in runs.items():
+                results[name][who].append(returns(actions, demo.scenario, start, reward, path_weights[name]))
+
+    print(f"{len(demos)} {args.view} scenes, gamma {args.gamma}; policy {args.policy}; also {args.also}")
     for name in variants:
         lead = []
-        for who in ("replay", "policy"):
+        for who in who_all:
             rows = results[name][who]
             total, discounted = np.mean([r[0] for r in rows]), np.mean([r[1] for r in rows])
             lead.append(discounted)
             terms = ", ".join(f"{k} {np.mean([r[2][k] for r in rows]):+.2f}" for k in rows[0][2])
             print(f"  {name:18s} {who:7s} return {total:+7.2f}  discounted {discounted:+7.2f}  ({terms})")
-        print(f"  {name:18s} replay's discounted lead over the policy: {lead[0] - lead[1]:+.2f}")
+        print(f"  {name:18s} replay's discounted lead over the policy: {lead[0] - lead[1]:+.2f}"
+              + (f", over the other: {lead[0] - lead[2]:+.2f}" if args.also else ""))
 
 
 if __name__ == "__main__":
