@@ -76,8 +76,8 @@ def main() -> None:
         rewards, terms = [], {"path": 0.0} if path_weight else {}
         for action in actions:
             *_, info = env.step(action)
-            travelled = float(np.linalg.norm(env.tool_tip()[0] - tip))
-            tip = env.tool_tip()[0]
+            now = env.tool_tip()[0]
+            travelled, tip = float(np.linalg.norm(now - tip)), now
             rewards.append(info["reward"] - path_weight * travelled)
             for key, value in info.items():
                 if key.startswith("reward_"):
