@@ -223,6 +223,9 @@ def train_sac_command(
     goal_distance_cap: float | None = typer.Option(
         None, help="cap Eq. 1's goal term at this many metres and shape the rest (robot.reward), so that a "
                    "longer path is not charged by the second; folder data/sac-legible-arc-capped/ with the arc rule"),
+    path_length_weight: float | None = typer.Option(
+        None, help="charge this much per metre the tool tip travels (robot.reward; 0 = off); with the cap and the "
+                   "arc rule folder data/sac-legible-arc-capped-path/"),
     continuous_views: bool = typer.Option(False, help="train on viewpoints drawn over azimuth and elevation "
                                                       "(robot.viewpoint.ViewpointRange) instead of side and top"),
     demos: Path | None = typer.Option(
@@ -251,12 +254,11 @@ def train_sac_command(
             env_options["max_joint_speed"] = max_joint_speed if max_joint_speed > 0 else None
         if legibility_progress_rule is not None and not legibility_progress_weight:
             raise ValueError("--legibility-progress-rule needs --legibility-progress-weight (the term is off without it)")
-        if legibility_weight is not None or legibility_progress_weight is not None or goal_distance_cap is not None:
-            env_options["reward"] = RewardConfig(**_given(legibility_weight=legibility_weight,
-                                                          legibility_progress_weight=legibility_progress_weight,
-                                                          legibility_progress_rule=legibility_progress_rule,
-                                                          goal_distance_cap=goal_distance_cap,
-                                                          shaping_discount=gamma))
+        reward_options = _given(legibility_weight=legibility_weight, legibility_progress_weight=legibility_progress_weight,
+                                legibility_progress_rule=legibility_progress_rule, goal_distance_cap=goal_distance_cap,
+                                path_length_weight=path_length_weight)
+        if reward_options:
+            env_options["reward"] = RewardConfig(**reward_options, **_given(shaping_discount=gamma))
         if continuous_views:
             env_options["sampling"] = ScenarioSampling(viewpoint_range=ViewpointRange())
         config = replace(SACConfig(), env=make(**env_options),

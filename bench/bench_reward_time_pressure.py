@@ -11,16 +11,16 @@ the policy to stay off the expert's path (docs/planners.md, "A goal term that do
 the second").
 
 Variants: Eq. 1 with the ``arc`` progress term (W = 150: ``sac-arc``'s reward), and the same with
-the goal term capped at 2 cm and 1 cm (``RewardConfig.goal_distance_cap``, shaped with ``--gamma``),
-and capped at 2 cm with a cost of ``--path-weight`` per metre the tool tip travels (not in the
-env yet: added here from the tool-tip path, step by step). ``--also FILE`` rolls out one more
+the goal term capped at each of ``--caps`` (2 cm and 1 cm by default; ``RewardConfig.goal_distance_cap``,
+shaped with ``--gamma``), and capped at the first of them with a cost of ``--path-weight`` per
+metre the tool tip travels (``RewardConfig.path_length_weight``). ``--also FILE`` rolls out one more
 policy or checkpoint (``config.json`` beside it) on the same scenes, e.g. a run whose policy
 learned to wander: under the ``arc`` rule the progress s / (s + d_goal) grows with the path
 travelled s, so without Eq. 1's cost per step a long wander where the observer leans towards the
 goal is paid as progress (docs/planners.md).
 
     .venv/bin/python bench/bench_reward_time_pressure.py [--view side] [--scenes 12] [--gamma 0.99]
-        [--also data/sac-legible-arc-capped-demos/seed0/checkpoint.zip] [--path-weight 15]
+        [--also data/sac-legible-arc-capped-demos/seed0/checkpoint.zip] [--path-weight 15] [--caps 0.02,0.05]
 """
 
 from __future__ import annotations
@@ -53,15 +53,16 @@ def main() -> None:
     parser.add_argument("--policy", default=str(ARC_DEMOS_POLICY), help="SAC policy to compare with")
     parser.add_argument("--also", help="one more policy or checkpoint to roll out on the same scenes")
     parser.add_argument("--path-weight", type=float, default=15.0, help="cost per metre travelled, 1/m")
+    parser.add_argument("--caps", default="0.02,0.01", help="goal-distance caps to compare, metres, comma-separated")
     args = parser.parse_args()
 
     base = RewardConfig(legibility_progress_weight=150.0, legibility_progress_rule="arc")
-    variants = {"Eq. 1 + arc 150": base,
-                "goal capped 2 cm": replace(base, goal_distance_cap=0.02, shaping_discount=args.gamma),
-                "goal capped 1 cm": replace(base, goal_distance_cap=0.01, shaping_discount=args.gamma),
-                f"capped 2 cm + path {args.path_weight:g}/m": replace(base, goal_distance_cap=0.02,
-                                                                      shaping_discount=args.gamma)}
-    path_weights = {name: (args.path_weight if name.startswith("capped 2 cm + path") else 0.0) for name in variants}
+    caps = [float(cap) for cap in args.caps.split(",")]
+    variants = {"Eq. 1 + arc 150": base}
+    variants.update({f"goal capped {cap * 100:g} cm": replace(base, goal_distance_cap=cap, shaping_discount=args.gamma)
+                     for cap in caps})
+    variants[f"capped {caps[0] * 100:g} cm + path {args.path_weight:g}/m"] = replace(
+        base, goal_distance_cap=caps[0], shaping_discount=args.gamma, path_length_weight=args.path_weight)
     library = DemoLibrary.load(args.demos)
     demos = [d for d in library.all() if d.scenario.viewpoint.label == args.view][: args.scenes]
     actors = {"policy": load_policy(args.policy)}
@@ -69,21 +70,16 @@ def main() -> None:
         actors["also"] = load_policy(args.also)
     discounts = args.gamma ** np.arange(EnvConfig().max_steps)
 
-    def returns(actions, scenario, qpos, reward, path_weight):
+    def returns(actions, scenario, qpos, reward):
         env = LegibleReachEnv(EnvConfig(reward=reward))
         env.reset(options={"scenario": scenario, "qpos": qpos})
-        tip = env.tool_tip()[0]
-        rewards, terms = [], {"path": 0.0} if path_weight else {}
+        rewards, terms = [], {}
         for action in actions:
             *_, info = env.step(action)
-            now = env.tool_tip()[0]
-            travelled, tip = float(np.linalg.norm(now - tip)), now
-            rewards.append(info["reward"] - path_weight * travelled)
+            rewards.append(info["reward"])
             for key, value in info.items():
                 if key.startswith("reward_"):
                     terms[key[7:]] = terms.get(key[7:], 0.0) + value
-            if path_weight:
-                terms["path"] -= path_weight * travelled
         per_step = np.array(rewards)
         return float(per_step.sum()), float(per_step @ discounts[: len(per_step)]), terms
 
@@ -105,7 +101,7 @@ def main() -> None:
         runs.update({who: rollout_actions(model, demo.scenario) for who, model in actors.items()})
         for name, reward in variants.items():
             for who, (start, actions) in runs.items():
-                results[name][who].append(returns(actions, demo.scenario, start, reward, path_weights[name]))
+                results[name][who].append(returns(actions, demo.scenario, start, reward))
 
     print(f"{len(demos)} {args.view} scenes, gamma {args.gamma}; policy {args.policy}; also {args.also}")
     for name in variants:

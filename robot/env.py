@@ -56,6 +56,8 @@ term -a1 * d_goal by ``reward_goal`` = -a1 * min(d_goal, c) plus ``reward_goal_s
 potential-based shaping a1 * (max(d_goal - c, 0) - gamma * max(d_goal' - c, 0)) from the distance
 before the step to the one after it: the same pull towards the goal, but a step away from it costs
 a1 * c however far, so a longer (more legible) path is not charged by the second (``robot.reward``).
+``RewardConfig.path_length_weight`` (0 by default) adds ``reward_path`` = -w_path times the
+distance the tool tip moved in the step: the path's length is charged, not its duration.
 
 How the progress term pays a step is ``RewardConfig.legibility_progress_rule``: by default the
 progress is weighted as legibility under equal timing weights it (early progress counts most) and
@@ -75,7 +77,7 @@ Version history:
   (``EnvConfig.limits``, ``limit_margin``). The sampler checks the projected goal-distraction
   separation on the scene it returns (after mirroring). Optional legibility reward terms (per
   step; per unit of progress), both off by default; an optional capped, shaped goal term (off by
-  default).
+  default); an optional cost per metre of the tool tip's path (off by default).
 * v0: the motor model only (torque-speed line, joints peak near 3.3 rad/s, the tool tip up to
   about 1.9 m/s); ``EnvConfig.v0()``. Policies trained before v1 name no version in their
   ``config.json`` and run on v0.
@@ -280,7 +282,8 @@ class LegibleReachEnv(gym.Env):
         self._start_d_goal = max(float(np.linalg.norm(self._goal - self.data.site_xpos[self._tip_site])), 1e-6)
         self._best_remaining = 1.0
         self._last_belief = 0.5  # the observer's belief before the tool tip has moved
-        self._last_tip, self._travelled = self.data.site_xpos[self._tip_site].copy(), 0.0  # the "arc" rule's s
+        # The "arc" rule's s (the path travelled) and the path term's last tool-tip position.
+        self._last_tip, self._travelled = self.data.site_xpos[self._tip_site].copy(), 0.0
         self._last_d_goal = self._start_d_goal  # the capped goal term's shaping starts from here
         self._objects_view = self.scenario.viewpoint.project(np.array([self._goal, self._distraction]))
         return self._observe()
@@ -365,14 +368,15 @@ class LegibleReachEnv(gym.Env):
         obs[31:33] = offset
         d_goal = math.sqrt(float(to_goal @ to_goal))
         reward = self.config.reward
-        belief = progress = paid = None
+        belief = progress = paid = step_travel = None
+        if reward.path_length_weight or (reward.legibility_progress_weight and reward.legibility_progress_rule == "arc"):
+            step_travel = math.dist(tip, self._last_tip)
+            self._travelled += step_travel
+            self._last_tip = tip.copy()
         if reward.needs_goal_belief:
             path = np.stack([self._start_tip_view, self._viewpoint.project(tip)])
             belief = float(goal_probabilities(path, self._objects_view, reward.legibility_rationality)[1, 0])
         if reward.legibility_progress_weight and belief is not None:  # the belief is computed whenever the term is on
-            if reward.legibility_progress_rule == "arc":
-                self._travelled += math.dist(tip, self._last_tip)
-                self._last_tip = tip.copy()
             best = min(self._best_remaining, float(remaining_progress(reward.legibility_progress_rule, d_goal,
                                                                       self._start_d_goal, self._travelled)))
             paid, progress = progress_payment(reward.legibility_progress_rule, self._last_belief, belief,
@@ -381,7 +385,7 @@ class LegibleReachEnv(gym.Env):
             self._best_remaining, self._last_belief = best, belief
         info = reward_from_quantities(d_goal, math.hypot(offset[0], offset[1]),
                                       rotation_angle(quat, self._goal_quat), float(tip[2]), reward, belief, progress,
-                                      paid, self._last_d_goal)
+                                      paid, self._last_d_goal, step_travel)
         self._last_d_goal = d_goal
         info["is_success"] = d_goal <= self.config.success_tolerance
         info["is_success_10cm"] = d_goal <= self.config.paper_success_tolerance

@@ -65,6 +65,16 @@ goal while its discounted sum over an episode, a1 * (max(d_0 - c, 0) - gamma^T m
 depends on where the path starts and ends and not on how long it takes. ``shaping_discount`` must
 be the learner's gamma (``SACConfig`` checks it) for that sum to telescope.
 
+A fourth option charges the path itself (``path_length_weight``, 0 by default: off):
+
+    r_path = -w_path * |tip' - tip|                                        (every step)
+
+the distance the tool tip moved in the step. Its sum over an episode is w_path times the path's
+length, whatever its speed: with the cap above it stands in for the cost Eq. 1's goal term put on
+a wander. The ``"arc"`` rule's progress s / (s + d_goal) grows with the path travelled s, so
+without Eq. 1's cost per step a long wander where the observer leans towards the goal is paid as
+progress (docs/planners.md measured a 2-3 m wander collecting 90% of the expert's progress term).
+
 ``bench/bench_reward_proxy.py`` measures how well each rule's integral stands for legibility to
 the goal under equal timing (docs/planners.md). Progress made where the observer leans towards
 the distraction (P < 0.5) costs reward. Every term is returned by name so the env can put it in ``info`` (as Gymnasium's
@@ -94,6 +104,7 @@ class RewardConfig:
     legibility_rationality: float = 20.0  # the observer's beta, 1/m (LegibilityConfig's default)
     goal_distance_cap: float | None = None  # beyond the paper; metres, c of r_goal (None = Eq. 1's a1 * d_goal)
     shaping_discount: float = 0.95  # gamma of r_goal_shaping: the learner's (Table I's 0.95)
+    path_length_weight: float = 0.0  # beyond the paper; w_path of r_path, per metre the tool tip travels (0 = off)
 
     def __post_init__(self) -> None:
         if self.legibility_weight < 0 or self.legibility_progress_weight < 0:
@@ -107,6 +118,8 @@ class RewardConfig:
             raise ValueError(f"goal_distance_cap must be positive metres or None (Eq. 1), got {self.goal_distance_cap}")
         if not 0 < self.shaping_discount <= 1:
             raise ValueError(f"shaping_discount must lie in (0, 1], got {self.shaping_discount}")
+        if not self.path_length_weight >= 0:
+            raise ValueError(f"path_length_weight must be >= 0 per metre (0 = off), got {self.path_length_weight}")
 
     @property
     def needs_goal_belief(self) -> bool:
@@ -198,13 +211,14 @@ def indicator_penalty(x: float, threshold: float) -> float:
 def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, height: float,
                            config: RewardConfig = RewardConfig(), goal_belief: float | None = None,
                            progress: float | None = None, progress_belief: float | None = None,
-                           previous_d_goal: float | None = None) -> dict[str, float]:
+                           previous_d_goal: float | None = None, step_travel: float | None = None) -> dict[str, float]:
     """Eq. 1 from its four raw quantities (the env computes them once per step and shares
     them with the observation), plus the legibility terms from the observer's ``goal_belief``
     when their weights are set; ``progress`` is the progress measure this step makes and
     ``progress_belief`` the belief it is paid at (``progress_payment``; ``goal_belief`` if None).
     With ``goal_distance_cap`` set, the goal term is capped and shaped from ``previous_d_goal``,
-    the distance before the step."""
+    the distance before the step; with ``path_length_weight`` set, the path term charges
+    ``step_travel``, the distance the tool tip moved in the step."""
     cap = config.goal_distance_cap
     reward_goal = -config.goal_weight * (d_goal if cap is None else min(d_goal, cap))
     reward_distraction = config.distraction_weight * indicator_penalty(d_distract, config.distraction_radius)
@@ -221,6 +235,10 @@ def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, heigh
             raise ValueError("the capped goal term needs the goal distance before the step")
         terms["reward_goal_shaping"] = config.goal_weight * (
             max(previous_d_goal - cap, 0.0) - config.shaping_discount * max(d_goal - cap, 0.0))
+    if config.path_length_weight:
+        if step_travel is None or step_travel < 0:
+            raise ValueError(f"the path term needs the distance the tool tip moved in the step, got {step_travel}")
+        terms["reward_path"] = -config.path_length_weight * step_travel
     if config.legibility_weight:
         if goal_belief is None:
             raise ValueError("the legibility term needs the observer's goal belief")

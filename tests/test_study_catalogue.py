@@ -9,6 +9,7 @@ import pytest
 from sqlmodel import Session, select
 from study_helpers import fast_study, straight_planners
 
+from planners.registry import planner_class
 from robot.clip_pixels import colour_mask
 from robot.render import OBJECT_PALETTE, probe_clip, read_clip_frames
 from study import catalogue, planner_loading
@@ -210,10 +211,19 @@ def test_weak_clips_are_refused_unless_allowed(tmp_path, scene, failure):
     assert len(kept.built) == 2 and kept.weak and not kept.refused
 
 
+def _one_planner_per_motion_code() -> tuple[str, ...]:
+    """The shipped planners with motion code of their own: the variants in planners.sac_variants
+    run sac's or rlmix's code with another policy (test_planner_limits plans every one of them),
+    so rendering each would only make this test grow with the registry."""
+    return tuple(n for n in known_planners()
+                 if n != "straight" and planner_class(n).__module__ != "planners.sac_variants")
+
+
 def test_clips_of_every_planner_have_the_same_length(tmp_path):
     """The shipped planners themselves (BC stops on success, SAC arrives in 0.4 s): every clip
     lasts the study's clip length."""
-    names = tuple(n for n in known_planners() if n != "straight")
+    names = _one_planner_per_motion_code()
+    assert set(names) == {"expert", "bc", "sac", "rlmix"}
     engine = make_engine(f"sqlite:///{tmp_path / 'study.db'}")
     study = fast_study(planners=names, viewpoints=("top",), scenarios=fast_study().scenarios[:1], practice=None,
                        attention=None)
