@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from robot.env import EnvConfig
+from robot.files import tuples_from_json
 from robot.paths import shipped
 
 DATA = shipped("data")
@@ -150,13 +151,13 @@ def check_run_folder(env: EnvConfig, folder: str | Path, resume: bool, training:
         return
     differing = differing_fields(recorded, env)
     if training:
-        settings = json.loads((folder / RUN_CONFIG).read_text())
+        settings = recorded_settings(folder)
         for key, wanted in training.items():
             before = settings.get(key, None if key == "demonstrations" else wanted)
             if key == "demonstrations" and before is not None and wanted is not None:
                 before, wanted = Path(before), Path(wanted)
             elif isinstance(before, list):
-                before = _tuples_of(before)
+                before = tuples_from_json(before)
             if not _same(before, wanted):
                 differing.append(key)
     if differing:
@@ -164,10 +165,6 @@ def check_run_folder(env: EnvConfig, folder: str | Path, resume: bool, training:
         raise RunFolderError(f"{folder} holds a run trained on another env or with other settings "
                              f"({', '.join(differing)} differ); {what} "
                              "with a different one. Give the same options as that run, or another --out for this one.")
-
-
-def _tuples_of(value: Any) -> Any:
-    return tuple(_tuples_of(v) for v in value) if isinstance(value, list) else value
 
 
 def _same(a: Any, b: Any) -> bool:

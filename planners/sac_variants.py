@@ -1,8 +1,11 @@
 """The SAC planners beyond the paper: each runs seed 0 of its own kind of training run
 (``planners.sac_runs.RUN_FOLDERS``), and has its RL-Mix (told the other viewpoint), except the
-continuous-viewpoint policy, whose RL-Mix is not defined beyond side and top."""
+continuous-viewpoint policy, whose RL-Mix is not defined beyond side and top. An RL-Mix differs
+from its SAC planner only in what it tells the policy, so ``ablation_of`` builds each from it."""
 
 from __future__ import annotations
+
+from typing import cast
 
 from planners.sac import RLMixPlanner, SACPlanner
 from planners.sac_runs import DATA, DEMOS_SUFFIX, RUN_FOLDERS
@@ -33,28 +36,12 @@ class SACLegiblePlanner(SACPlanner):
     train_hint = LEGIBLE_TRAIN_HINT
 
 
-class RLMixLegiblePlanner(RLMixPlanner):
-    """``sac-legible``'s ablation: told the other viewpoint."""
-
-    name = "rlmix-legible"
-    default_policy = LEGIBLE_POLICY
-    train_hint = LEGIBLE_TRAIN_HINT
-
-
 class SACLegibleProgressPlanner(SACPlanner):
     """SAC trained with the legibility term paid per unit of progress beside Eq. 1 (beyond the
     paper, ``RewardConfig.legibility_progress_weight``), by the term's first rule (``"end"``: the
     belief at each step's end, progress weighted uniformly), on LegibleReach-v1."""
 
     name = "sac-progress"
-    default_policy = PROGRESS_POLICY
-    train_hint = PROGRESS_TRAIN_HINT
-
-
-class RLMixLegibleProgressPlanner(RLMixPlanner):
-    """``sac-progress``'s ablation: told the other viewpoint."""
-
-    name = "rlmix-progress"
     default_policy = PROGRESS_POLICY
     train_hint = PROGRESS_TRAIN_HINT
 
@@ -69,14 +56,6 @@ class SACScorePlanner(SACPlanner):
     train_hint = SCORE_TRAIN_HINT
 
 
-class RLMixScorePlanner(RLMixPlanner):
-    """``sac-score``'s ablation: told the other viewpoint."""
-
-    name = "rlmix-score"
-    default_policy = SCORE_POLICY
-    train_hint = SCORE_TRAIN_HINT
-
-
 class SACArcPlanner(SACPlanner):
     """SAC trained with the progress legibility term under the rule ``"arc"`` (progress measured
     along the path travelled, as equal timing measures it; weight 150) beside Eq. 1, on
@@ -87,27 +66,11 @@ class SACArcPlanner(SACPlanner):
     train_hint = ARC_TRAIN_HINT
 
 
-class RLMixArcPlanner(RLMixPlanner):
-    """``sac-arc``'s ablation: told the other viewpoint."""
-
-    name = "rlmix-arc"
-    default_policy = ARC_POLICY
-    train_hint = ARC_TRAIN_HINT
-
-
 class SACArcDemosPlanner(SACPlanner):
     """``sac-arc``'s reward, with the expert's demonstrations replayed into half of every batch
     (``planners.sac_demos``; beyond the paper)."""
 
     name = "sac-arc-demos"
-    default_policy = ARC_DEMOS_POLICY
-    train_hint = ARC_DEMOS_TRAIN_HINT
-
-
-class RLMixArcDemosPlanner(RLMixPlanner):
-    """``sac-arc-demos``'s ablation: told the other viewpoint."""
-
-    name = "rlmix-arc-demos"
     default_policy = ARC_DEMOS_POLICY
     train_hint = ARC_DEMOS_TRAIN_HINT
 
@@ -122,14 +85,6 @@ class SACCappedPlanner(SACPlanner):
     train_hint = CAPPED_TRAIN_HINT
 
 
-class RLMixCappedPlanner(RLMixPlanner):
-    """``sac-capped``'s ablation: told the other viewpoint."""
-
-    name = "rlmix-capped"
-    default_policy = CAPPED_POLICY
-    train_hint = CAPPED_TRAIN_HINT
-
-
 class SACContinuousPlanner(SACPlanner):
     """SAC (Eq. 1, LegibleReach-v1) trained on viewpoints drawn over azimuth and elevation
     (``robot.viewpoint.ViewpointRange``) instead of side and top: the policy to run from a
@@ -138,3 +93,20 @@ class SACContinuousPlanner(SACPlanner):
     name = "sac-continuous"
     default_policy = CONTINUOUS_POLICY
     train_hint = CONTINUOUS_TRAIN_HINT
+
+
+def ablation_of(planner: type[SACPlanner], class_name: str) -> type[RLMixPlanner]:
+    """The RL-Mix of the SAC planner ``planner`` (``sac-x`` -> ``rlmix-x``): the same policy and
+    training hint, told the other viewpoint. ``class_name`` is the registry's name for it."""
+    namespace = {"name": "rlmix" + planner.name.removeprefix("sac"), "default_policy": planner.default_policy,
+                 "train_hint": planner.train_hint, "__module__": __name__, "__qualname__": class_name,
+                 "__doc__": f"``{planner.name}``'s ablation: told the other viewpoint."}
+    return cast(type[RLMixPlanner], type(class_name, (RLMixPlanner,), namespace))
+
+
+RLMixLegiblePlanner = ablation_of(SACLegiblePlanner, "RLMixLegiblePlanner")
+RLMixLegibleProgressPlanner = ablation_of(SACLegibleProgressPlanner, "RLMixLegibleProgressPlanner")
+RLMixScorePlanner = ablation_of(SACScorePlanner, "RLMixScorePlanner")
+RLMixArcPlanner = ablation_of(SACArcPlanner, "RLMixArcPlanner")
+RLMixArcDemosPlanner = ablation_of(SACArcDemosPlanner, "RLMixArcDemosPlanner")
+RLMixCappedPlanner = ablation_of(SACCappedPlanner, "RLMixCappedPlanner")

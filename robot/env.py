@@ -94,6 +94,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from robot.files import tuples_from_json
 from robot.legibility import goal_probabilities
 from robot.limits import XARM6_LIMITS, ArmLimits
 from robot.model import EFFORT_LIMITS, START_QPOS, forward_kinematics, joint_limits, load_model, rotation_angle
@@ -173,15 +174,10 @@ class EnvConfig:
             if isinstance(value, dict):
                 if label == "reward" and value.get("legibility_progress_weight") and "legibility_progress_rule" not in value:
                     value = {**value, "legibility_progress_rule": "end"}  # recorded before the rule existed
-                object.__setattr__(self, label, cls(**{k: _tuples(v) for k, v in value.items()}))
+                object.__setattr__(self, label, cls(**{k: tuples_from_json(v) for k, v in value.items()}))
         for f in fields(self):
             if isinstance(getattr(self, f.name), list):
-                object.__setattr__(self, f.name, _tuples(getattr(self, f.name)))
-
-
-def _tuples(value: Any) -> Any:
-    """JSON lists back to the tuples the frozen configs hold."""
-    return tuple(_tuples(v) for v in value) if isinstance(value, list) else value
+                object.__setattr__(self, f.name, tuples_from_json(getattr(self, f.name)))
 
 
 def make_v0(**overrides: Any) -> LegibleReachEnv:

@@ -42,3 +42,9 @@ def jsonable(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.tolist()
     return value
+
+
+def tuples_from_json(value: Any) -> Any:
+    """JSON lists back to the tuples the frozen configs hold (``jsonable``'s inverse for them),
+    through nested lists."""
+    return tuple(tuples_from_json(v) for v in value) if isinstance(value, list) else value
