@@ -223,9 +223,13 @@ def train_sac_command(
     goal_distance_cap: float | None = typer.Option(
         None, help="cap Eq. 1's goal term at this many metres and shape the rest (robot.reward), so that a "
                    "longer path is not charged by the second; folder data/sac-legible-arc-capped/ with the arc rule"),
+    goal_shaping_weight: float | None = typer.Option(
+        None, help="scale the capped goal term's shaping (its pull towards the goal; 1 by default) without changing "
+                   "which path is best (robot.reward)"),
     path_length_weight: float | None = typer.Option(
         None, help="charge this much per metre the tool tip travels (robot.reward; 0 = off); with the cap and the "
-                   "arc rule folder data/sac-legible-arc-capped-path/"),
+                   "arc rule folder data/sac-legible-arc-capped-path/ (data/sac-legible-arc-capped-pull-path/ with "
+                   "--goal-shaping-weight)"),
     continuous_views: bool = typer.Option(False, help="train on viewpoints drawn over azimuth and elevation "
                                                       "(robot.viewpoint.ViewpointRange) instead of side and top"),
     demos: Path | None = typer.Option(
@@ -256,7 +260,7 @@ def train_sac_command(
             raise ValueError("--legibility-progress-rule needs --legibility-progress-weight (the term is off without it)")
         reward_options = _given(legibility_weight=legibility_weight, legibility_progress_weight=legibility_progress_weight,
                                 legibility_progress_rule=legibility_progress_rule, goal_distance_cap=goal_distance_cap,
-                                path_length_weight=path_length_weight)
+                                goal_shaping_weight=goal_shaping_weight, path_length_weight=path_length_weight)
         if reward_options:
             env_options["reward"] = RewardConfig(**reward_options, **_given(shaping_discount=gamma))
         if continuous_views:

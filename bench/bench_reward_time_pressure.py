@@ -53,16 +53,19 @@ def main() -> None:
     parser.add_argument("--policy", default=str(ARC_DEMOS_POLICY), help="SAC policy to compare with")
     parser.add_argument("--also", help="one more policy or checkpoint to roll out on the same scenes")
     parser.add_argument("--path-weight", type=float, default=15.0, help="cost per metre travelled, 1/m")
+    parser.add_argument("--shaping-weight", type=float, default=1.0, help="k of the capped variants' shaping")
     parser.add_argument("--caps", default="0.02,0.01", help="goal-distance caps to compare, metres, comma-separated")
     args = parser.parse_args()
 
     base = RewardConfig(legibility_progress_weight=150.0, legibility_progress_rule="arc")
     caps = [float(cap) for cap in args.caps.split(",")]
     variants = {"Eq. 1 + arc 150": base}
-    variants.update({f"goal capped {cap * 100:g} cm": replace(base, goal_distance_cap=cap, shaping_discount=args.gamma)
+    variants.update({f"goal capped {cap * 100:g} cm": replace(base, goal_distance_cap=cap, shaping_discount=args.gamma,
+                                                                  goal_shaping_weight=args.shaping_weight)
                      for cap in caps})
     variants[f"capped {caps[0] * 100:g} cm + path {args.path_weight:g}/m"] = replace(
-        base, goal_distance_cap=caps[0], shaping_discount=args.gamma, path_length_weight=args.path_weight)
+        base, goal_distance_cap=caps[0], shaping_discount=args.gamma, goal_shaping_weight=args.shaping_weight,
+        path_length_weight=args.path_weight)
     library = DemoLibrary.load(args.demos)
     demos = [d for d in library.all() if d.scenario.viewpoint.label == args.view][: args.scenes]
     actors = {"policy": load_policy(args.policy)}

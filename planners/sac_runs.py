@@ -24,12 +24,14 @@ DATA = shipped("data")
 # model only: the earlier sessions' shipped runs), with the per-step legibility term, with the
 # progress term under each of its rules (``robot.reward.PROGRESS_RULES``), on continuous viewpoints
 # (Eq. 1, and with the progress term under the score rule); "-goal-cap": with the capped, shaped
-# goal term (``RewardConfig.goal_distance_cap``); "-path": with the cost per metre of path
+# goal term (``RewardConfig.goal_distance_cap``; "-goal-cap-pull" with its shaping scaled,
+# ``goal_shaping_weight``); "-path": with the cost per metre of path
 # (``RewardConfig.path_length_weight``).
 RUN_FOLDERS = {"v1": "sac-v1", "v0": "sac", "legible": "sac-legible", "legible-progress": "sac-legible-progress",
                "legible-progress-trapezoid": "sac-legible-trapezoid", "legible-progress-score": "sac-legible-score",
                "legible-progress-arc": "sac-legible-arc", "legible-progress-arc-goal-cap": "sac-legible-arc-capped",
                "legible-progress-arc-goal-cap-path": "sac-legible-arc-capped-path",
+               "legible-progress-arc-goal-cap-pull-path": "sac-legible-arc-capped-pull-path",
                "continuous": "sac-continuous", "continuous-legible-progress-score": "sac-continuous-score"}
 PAPER_GAMMA = 0.95  # Table I's discount
 RUN_CONFIG = "config.json"  # in each run's folder: what it was trained with (train_sac)
@@ -54,7 +56,7 @@ def run_kind(env: EnvConfig) -> str:
     else:
         kind = env.version
     if env.reward.goal_distance_cap is not None:
-        kind += "-goal-cap"
+        kind += "-goal-cap" if env.reward.goal_shaping_weight == 1.0 else "-goal-cap-pull"
     if env.reward.path_length_weight:
         kind += "-path"
     if env.sampling.viewpoint_range is not None:
@@ -77,6 +79,8 @@ def describe_training(env: EnvConfig, settings: dict[str, Any] | None = None) ->
         words += f" + progress legibility term {reward.legibility_progress_weight:g} ({reward.legibility_progress_rule} rule)"
     if reward.goal_distance_cap is not None:
         words += f", goal term capped at {reward.goal_distance_cap * 100:g} cm and shaped"
+        if reward.goal_shaping_weight != 1.0:
+            words += f" x{reward.goal_shaping_weight:g}"
     if reward.path_length_weight:
         words += f", path cost {reward.path_length_weight:g}/m"
     if env.sampling.viewpoint_range is not None:

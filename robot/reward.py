@@ -56,14 +56,19 @@ every extra step it takes (docs/planners.md measured about four times what the p
 for the expert's geometry). With a cap c the goal term becomes
 
     r_goal = -a1 * min(d_goal', c)                                         (every step)
-    r_goal_shaping = a1 * (max(d_goal - c, 0) - gamma * max(d_goal' - c, 0))   (potential-based)
+    r_goal_shaping = k * a1 * (max(d_goal - c, 0) - gamma * max(d_goal' - c, 0))   (potential-based)
 
 (d_goal before the step, d_goal' after it). Within c of the goal it is Eq. 1's term and the shaping
 is 0; farther away a step costs a1 * c whatever the distance, and the shaping, the potential
 Phi = -a1 * max(d_goal - c, 0) (Ng et al., 1999), keeps Eq. 1's pull of a1 per metre towards the
 goal while its discounted sum over an episode, a1 * (max(d_0 - c, 0) - gamma^T max(d_T - c, 0)),
 depends on where the path starts and ends and not on how long it takes. ``shaping_discount`` must
-be the learner's gamma (``SACConfig`` checks it) for that sum to telescope.
+be the learner's gamma (``SACConfig`` checks it) for that sum to telescope. ``goal_shaping_weight``
+(k, 1 by default) scales the shaping to k * a1 per metre: any k leaves the telescoped sum a
+function of the start and the end, so which path is best does not change, but Eq. 1's -a1 * d
+every step pulls a learner towards the goal about 1 / (1 - gamma) times harder than the shaping
+at k = 1 (the value of a state falls by a1 per metre for every step still to come), and the runs
+with k = 1 did not learn to reach (docs/planners.md).
 
 A fourth option charges the path itself (``path_length_weight``, 0 by default: off):
 
@@ -104,6 +109,7 @@ class RewardConfig:
     legibility_rationality: float = 20.0  # the observer's beta, 1/m (LegibilityConfig's default)
     goal_distance_cap: float | None = None  # beyond the paper; metres, c of r_goal (None = Eq. 1's a1 * d_goal)
     shaping_discount: float = 0.95  # gamma of r_goal_shaping: the learner's (Table I's 0.95)
+    goal_shaping_weight: float = 1.0  # k of r_goal_shaping: its pull, k * a1 per metre
     path_length_weight: float = 0.0  # beyond the paper; w_path of r_path, per metre the tool tip travels (0 = off)
 
     def __post_init__(self) -> None:
@@ -118,6 +124,10 @@ class RewardConfig:
             raise ValueError(f"goal_distance_cap must be positive metres or None (Eq. 1), got {self.goal_distance_cap}")
         if not 0 < self.shaping_discount <= 1:
             raise ValueError(f"shaping_discount must lie in (0, 1], got {self.shaping_discount}")
+        if not self.goal_shaping_weight > 0:
+            raise ValueError(f"goal_shaping_weight must be positive, got {self.goal_shaping_weight}")
+        if self.goal_shaping_weight != 1.0 and self.goal_distance_cap is None:
+            raise ValueError("goal_shaping_weight scales the capped goal term's shaping: it needs goal_distance_cap")
         if not self.path_length_weight >= 0:
             raise ValueError(f"path_length_weight must be >= 0 per metre (0 = off), got {self.path_length_weight}")
 
@@ -233,7 +243,7 @@ def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, heigh
     if cap is not None:
         if previous_d_goal is None:
             raise ValueError("the capped goal term needs the goal distance before the step")
-        terms["reward_goal_shaping"] = config.goal_weight * (
+        terms["reward_goal_shaping"] = config.goal_shaping_weight * config.goal_weight * (
             max(previous_d_goal - cap, 0.0) - config.shaping_discount * max(d_goal - cap, 0.0))
     if config.path_length_weight:
         if step_travel is None or step_travel < 0:

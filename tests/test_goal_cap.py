@@ -130,3 +130,32 @@ def test_train_sac_cli_matches_the_shaping_discount_to_gamma(tmp_path):
     assert recorded["env"]["reward"]["shaping_discount"] == 0.99
     bad = CliRunner().invoke(app, ["train", "sac", "--steps", "10", "--goal-distance-cap", "0", "--out", str(tmp_path / "b")])
     assert bad.exit_code == 2 and "goal_distance_cap" in bad.output
+
+
+def test_the_shaping_weight_scales_the_pull_and_keeps_the_telescoped_sum_a_function_of_the_ends():
+    """k = goal_shaping_weight multiplies the shaping: k * a1 per metre of approach, and the
+    discounted sum over a slow and a fast approach is k * a1 * (d_0 - c) for both, so which path
+    is best does not change while the pull is k times harder."""
+    gamma, k = 0.99, 10.0
+    strong = capped(goal_shaping_weight=k)
+    one = reward_from_quantities(0.30, 0.5, 0.0, 0.1, strong, previous_d_goal=0.35)
+    assert one["reward_goal_shaping"] == pytest.approx(k * A1 * ((0.35 - CAP) - 0.99 * (0.30 - CAP)))
+    assert one["reward_goal"] == pytest.approx(-A1 * CAP), "the per-step cost does not scale"
+    for steps in (15, 25):
+        path = np.concatenate([np.linspace(0.40, 0.005, steps + 1), np.full(100 - steps, 0.005)])
+        assert _goal_returns(path, strong, gamma)[1] == pytest.approx(k * A1 * (0.40 - CAP))
+    with pytest.raises(ValueError, match="needs goal_distance_cap"):
+        RewardConfig(goal_shaping_weight=k)
+    with pytest.raises(ValueError, match="positive"):
+        capped(goal_shaping_weight=0.0)
+
+
+def test_a_run_with_a_stronger_pull_has_its_own_folder_and_says_so():
+    reward = capped(goal_shaping_weight=10.0, path_length_weight=15.0, legibility_progress_weight=150.0,
+                    legibility_progress_rule="arc")
+    env = EnvConfig(reward=reward)
+    assert default_run_dir(env, 0, demos=True).parts[-2:] == ("sac-legible-arc-capped-pull-path-demos", "seed0")
+    assert "shaped x10, path cost 15/m" in describe_training(env)
+    # k = 1 keeps the kind the capped runs had
+    assert run_kind(EnvConfig(reward=capped(legibility_progress_weight=150.0, legibility_progress_rule="arc"))) \
+        == "legible-progress-arc-goal-cap"
