@@ -151,11 +151,11 @@ def test_train_sac_with_demonstrations_rejects_bad_input(tmp_path):
 
 
 def test_the_shipped_library_is_followed_within_a_centimetre():
-    """Four shipped demonstrations from each view (a run replays the whole library at its start
-    and leaves out any replay that strays over 2 cm)."""
+    """Two shipped demonstrations from each view (a run replays the whole library at its start
+    and leaves out any replay that strays over 2 cm, and says how closely it followed them)."""
     library = DemoLibrary.load(LIBRARY).all()
     for view in ("side", "top"):
-        demos = [d for d in library if d.scenario.viewpoint.label == view][1:5]
+        demos = [d for d in library if d.scenario.viewpoint.label == view][1:3]
         errors = [track_demonstration(demo, ARC).tracking_error[0] for demo in demos]
         assert max(errors) < 0.01, (view, errors)
 

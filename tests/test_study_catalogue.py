@@ -27,7 +27,9 @@ SECRET = "a deployment's colour secret"
 def built(tmp_path_factory):
     root = tmp_path_factory.mktemp("catalogue")
     engine = make_engine(f"sqlite:///{root / 'study.db'}")
-    study = fast_study(planners=("expert", "sac"))
+    # Two of the four scenario variants: every structural check holds per variant, and each one
+    # more costs eight clips.
+    study = fast_study(planners=("expert", "sac"), scenarios=fast_study().scenarios[:2])
     report = build_catalogue(engine, study, root / "clips", planners=straight_planners(1.0), color_secret=SECRET,
                              workers=2, shipped_dir=None)
     return engine, study, root, report
@@ -41,9 +43,9 @@ def _clips(engine, active=True):
 def test_every_motion_is_rendered_in_both_colour_assignments_under_opaque_ids(built):
     engine, study, root, report = built
     motions = len(clip_specs(study))
-    # Every condition (2 planners x 2 viewpoints) on every one of the 4 scenario variants, plus
+    # Every condition (2 planners x 2 viewpoints) on every one of the 2 scenario variants, plus
     # the practice clip and the attention check; each in two colour assignments.
-    assert motions == 2 * 2 * 4 + 2 and not report.missing and not report.refused
+    assert motions == 2 * 2 * 2 + 2 and not report.missing and not report.refused
     assert len(report.built) == 2 * motions and len(report.checks) == motions
     clips = _clips(engine)
     assert {c.role for c in clips} == {"main", "practice", "attention"}
@@ -58,7 +60,7 @@ def test_every_motion_is_rendered_in_both_colour_assignments_under_opaque_ids(bu
         assert a.id != b.id and a.filename != b.filename
         assert (a.planner, a.viewpoint, a.scenario_json, a.role) == (b.planner, b.viewpoint, b.scenario_json, b.role)
     assert sorted((c.planner, c.viewpoint, c.scenario_index) for c in clips if c.role == "main"
-                  and c.color_assignment == 0) == sorted((p, v, i) for p, v in study.conditions for i in range(4))
+                  and c.color_assignment == 0) == sorted((p, v, i) for p, v in study.conditions for i in range(2))
     names = [s.name for s in study.scenarios]
     for clip in clips:
         if clip.role == "main":
