@@ -37,6 +37,9 @@ SHIPPED = {
     # ... the same reward, learnt with the expert's demonstrations in half of every batch.
     "sac-arc-demos": "planners.sac_variants:SACArcDemosPlanner",
     "rlmix-arc-demos": "planners.sac_variants:RLMixArcDemosPlanner",
+    # ... the same with the progress term at weight 300.
+    "sac-arc-w300-demos": "planners.sac_variants:SACArcW300DemosPlanner",
+    "rlmix-arc-w300-demos": "planners.sac_variants:RLMixArcW300DemosPlanner",
     # ... with the goal term capped at 2 cm and shaped, and gamma 0.99: time no longer trades
     # against legibility (robot.reward's goal_distance_cap).
     "sac-capped": "planners.sac_variants:SACCappedPlanner",

@@ -20,6 +20,9 @@ ARC_POLICY = DATA / RUN_FOLDERS["legible-progress-arc"] / "seed0" / "policy.zip"
 ARC_TRAIN_HINT = "legible train sac --seed 0 --legibility-progress-weight 150 --legibility-progress-rule arc"
 ARC_DEMOS_POLICY = DATA / (RUN_FOLDERS["legible-progress-arc"] + DEMOS_SUFFIX) / "seed0" / "policy.zip"
 ARC_DEMOS_TRAIN_HINT = ARC_TRAIN_HINT + " --demos data/demos-views"
+ARC_W300_DEMOS_POLICY = DATA / "sac-legible-arc-w300-demos" / "seed0" / "policy.zip"  # a second weight: --out
+ARC_W300_DEMOS_TRAIN_HINT = ("legible train sac --seed 0 --legibility-progress-weight 300 --legibility-progress-rule arc "
+                             "--demos data/demos-views --out data/sac-legible-arc-w300-demos/seed0")
 CAPPED_POLICY = DATA / (RUN_FOLDERS["legible-progress-arc-goal-cap"] + DEMOS_SUFFIX) / "seed0" / "policy.zip"
 CAPPED_TRAIN_HINT = ("legible train sac --seed 0 --gamma 0.99 --legibility-progress-weight 150 "
                      "--legibility-progress-rule arc --goal-distance-cap 0.02 --demos data/demos-views")
@@ -75,6 +78,15 @@ class SACArcDemosPlanner(SACPlanner):
     train_hint = ARC_DEMOS_TRAIN_HINT
 
 
+class SACArcW300DemosPlanner(SACPlanner):
+    """``sac-arc-demos`` with the progress term at twice the weight (W = 300): Eq. 1's charge by
+    the second kept, the expert's kind of path paid twice as much (beyond the paper)."""
+
+    name = "sac-arc-w300-demos"
+    default_policy = ARC_W300_DEMOS_POLICY
+    train_hint = ARC_W300_DEMOS_TRAIN_HINT
+
+
 class SACCappedPlanner(SACPlanner):
     """``sac-arc-demos`` with Eq. 1's goal term capped at 2 cm and shaped
     (``RewardConfig.goal_distance_cap``) and gamma 0.99, so that neither the goal term nor the
@@ -109,4 +121,5 @@ RLMixLegibleProgressPlanner = ablation_of(SACLegibleProgressPlanner, "RLMixLegib
 RLMixScorePlanner = ablation_of(SACScorePlanner, "RLMixScorePlanner")
 RLMixArcPlanner = ablation_of(SACArcPlanner, "RLMixArcPlanner")
 RLMixArcDemosPlanner = ablation_of(SACArcDemosPlanner, "RLMixArcDemosPlanner")
+RLMixArcW300DemosPlanner = ablation_of(SACArcW300DemosPlanner, "RLMixArcW300DemosPlanner")
 RLMixCappedPlanner = ablation_of(SACCappedPlanner, "RLMixCappedPlanner")

@@ -53,9 +53,10 @@ observer's Dragan posterior in the viewpoint's plane (``info["goal_belief"]``):
 
 Beyond the paper too, ``RewardConfig.goal_distance_cap`` (None by default) replaces Eq. 1's goal
 term -a1 * d_goal by ``reward_goal`` = -a1 * min(d_goal, c) plus ``reward_goal_shaping``, the
-potential-based shaping a1 * (max(d_goal - c, 0) - gamma * max(d_goal' - c, 0)) from the distance
-before the step to the one after it: the same pull towards the goal, but a step away from it costs
-a1 * c however far, so a longer (more legible) path is not charged by the second (``robot.reward``).
+potential-based shaping k * a1 * (max(d_goal - c, 0) - gamma * max(d_goal' - c, 0)) from the
+distance before the step to the one after it (k = ``goal_shaping_weight``, 1 by default): a pull
+towards the goal, but a step away from it costs a1 * c however far, so a longer (more legible)
+path is not charged by the second (``robot.reward``).
 ``RewardConfig.path_length_weight`` (0 by default) adds ``reward_path`` = -w_path times the
 distance the tool tip moved in the step: the path's length is charged, not its duration.
 
