@@ -349,6 +349,10 @@ def evaluate_command(
     result = evaluate(config, loaded)
     for name, why in result.skipped.items():
         console.print(f"[yellow]skipped some {name} episodes:[/] {why}", soft_wrap=True)
+    for row in result.rows:
+        if row["error"]:
+            console.print(f"[yellow]{row['planner']}, {row['viewpoint']} scene {row['seed']}: no motion within the "
+                          f"limits, counted as a failure:[/] {row['error']}", soft_wrap=True)
     rows_path = write_csv(result.rows, out, ROW_FIELDS)
     summary_path = write_csv(result.summary, out.with_name(out.stem + "_summary.csv"), SUMMARY_FIELDS)
     # numbers whole, never "0.3…": a console as wide as the table, even where the terminal is not

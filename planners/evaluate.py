@@ -24,6 +24,9 @@ Metrics per episode (one CSV row each; the summary averages them per planner and
   episode). The native figure minus the equal-timing one is what the planner's speed adds; the
   equal-timing figure compares paths alone. Empty when the path cannot be played within the
   limits in that time.
+- ``error``: empty, or why the planner gave no motion the arm can make (``robot.timing.TimingError``,
+  say a path that leaves a joint range). Such an episode counts as a failure in the success rates,
+  its other metrics are empty, and the summary's ``failed_episodes`` counts it; the run goes on.
 """
 
 from __future__ import annotations
@@ -43,17 +46,19 @@ from planners.registry import PLANNER_NAMES
 from robot.legibility import legibility_score
 from robot.limits import XARM6_LIMITS, motion_peaks
 from robot.scenario import Scenario
+from robot.timing import TimingError
 from robot.trajectory import PAPER_SUCCESS_TOLERANCE, SUCCESS_TOLERANCE, Trajectory, first_arrival
 from robot.viewpoint import Viewpoint
 
 ROW_FIELDS = ("planner", "viewpoint", "seed", "success", "success_10cm", "time_to_goal", "path_length",
               "min_projected_distraction", "legibility", "legibility_to_goal", "legibility_equal",
               "legibility_to_goal_equal", "peak_joint_speed", "peak_tool_speed", "within_limits", "retimed",
-              "native_peak_joint_speed", "native_peak_tool_speed", "final_distance", "plan_seconds")
+              "native_peak_joint_speed", "native_peak_tool_speed", "final_distance", "plan_seconds", "error")
 SUMMARY_FIELDS = ("planner", "viewpoint", "episodes", "success_rate", "success_rate_10cm", "time_to_goal",
                   "path_length", "min_projected_distraction", "legibility", "legibility_to_goal",
                   "legibility_equal", "legibility_to_goal_equal", "peak_joint_speed", "peak_tool_speed",
-                  "within_limits_rate", "retimed_rate", "native_peak_joint_speed", "native_peak_tool_speed")
+                  "within_limits_rate", "retimed_rate", "native_peak_joint_speed", "native_peak_tool_speed",
+                  "failed_episodes")
 
 
 @dataclass(frozen=True)
@@ -101,7 +106,18 @@ def episode_metrics(trajectory: Trajectory, viewpoint: Viewpoint,
         **equal_timing_legibility(trajectory, viewpoint, config),
         **speed_metrics(trajectory),
         "final_distance": float(distance[-1]),
+        "error": "",
     }
+
+
+def failed_episode_metrics(error: str) -> dict[str, Any]:
+    """The row of an episode whose planner gave no motion the arm can make: unsuccessful, every
+    measured quantity empty, and why."""
+    measured = ("time_to_goal", "path_length", "min_projected_distraction", "legibility", "legibility_to_goal",
+                "legibility_equal", "legibility_to_goal_equal", "peak_joint_speed", "peak_tool_speed",
+                "native_peak_joint_speed", "native_peak_tool_speed", "final_distance")
+    return {"success": False, "success_10cm": False, **dict.fromkeys(measured, math.nan),
+            "within_limits": False, "retimed": False, "error": error}
 
 
 def speed_metrics(trajectory: Trajectory) -> dict[str, Any]:
@@ -117,7 +133,7 @@ def speed_metrics(trajectory: Trajectory) -> dict[str, Any]:
 def equal_timing_legibility(trajectory: Trajectory, viewpoint: Viewpoint, config: EvaluationConfig) -> dict[str, float]:
     """Legibility (whole, and to goal) of the planner's path under the common time law; NaN where
     the path cannot be played within the limits by the common arrival time."""
-    from robot.timing import TimingError, equal_timing
+    from robot.timing import equal_timing
 
     try:
         timed = equal_timing(trajectory, config.equal_arrival_time, config.equal_duration,
@@ -172,15 +188,18 @@ def evaluate(config: EvaluationConfig = EvaluationConfig(), planners: dict[str, 
             skipped.setdefault(name, f"not defined for viewpoint {scenario.viewpoint.label}")
             continue
         started = time.perf_counter()
-        trajectory = planners[name].plan(scenario)
-        seconds = time.perf_counter() - started
+        try:
+            metrics = episode_metrics(planners[name].plan(scenario), scenario.viewpoint, config)
+        except TimingError as err:  # no motion within the arm's limits: the planner's failure, not the run's
+            metrics = failed_episode_metrics(f"{type(err).__name__}: {err}")
         rows.append({"planner": name, "viewpoint": scenario.viewpoint.label, "seed": scenario.seed,
-                     **episode_metrics(trajectory, scenario.viewpoint, config), "plan_seconds": seconds})
+                     **metrics, "plan_seconds": time.perf_counter() - started})
     return EvaluationResult(rows, summarise(rows), skipped)
 
 
 def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Per planner and viewpoint: rates and means; speed peaks are the largest over the episodes."""
+    """Per planner and viewpoint: rates and means; speed peaks are the largest over the episodes.
+    An episode without a motion (``error``) counts in the success rates, as a failure, and nowhere else."""
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for row in rows:
         groups.setdefault((row["planner"], row["viewpoint"]), []).append(row)
@@ -189,23 +208,27 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
         def column(name: str, group: list = group) -> list:
             return [r[name] for r in group]
 
+        measured = [r for r in group if not r.get("error")]
+
+        def mean(name: str, group: list = measured) -> float:
+            return _nanmean([float(r[name]) for r in group])
+
+        def peak(name: str, group: list = measured) -> float:
+            values = [r[name] for r in group if not math.isnan(r[name])]
+            return float(np.max(values)) if values else math.nan
+
         summary.append({
             "planner": planner, "viewpoint": view, "episodes": len(group),
             "success_rate": float(np.mean(column("success"))),
             "success_rate_10cm": float(np.mean(column("success_10cm"))),
-            "time_to_goal": _nanmean(column("time_to_goal")),
-            "path_length": float(np.mean(column("path_length"))),
-            "min_projected_distraction": float(np.mean(column("min_projected_distraction"))),
-            "legibility": float(np.mean(column("legibility"))),
-            "legibility_to_goal": _nanmean(column("legibility_to_goal")),
-            "legibility_equal": _nanmean(column("legibility_equal")),
-            "legibility_to_goal_equal": _nanmean(column("legibility_to_goal_equal")),
-            "peak_joint_speed": float(np.max(column("peak_joint_speed"))),
-            "peak_tool_speed": float(np.max(column("peak_tool_speed"))),
-            "within_limits_rate": float(np.mean(column("within_limits"))),
-            "retimed_rate": float(np.mean(column("retimed"))),
-            "native_peak_joint_speed": float(np.max(column("native_peak_joint_speed"))),
-            "native_peak_tool_speed": float(np.max(column("native_peak_tool_speed"))),
+            **{name: mean(name) for name in ("time_to_goal", "path_length", "min_projected_distraction",
+                                               "legibility", "legibility_to_goal", "legibility_equal",
+                                               "legibility_to_goal_equal")},
+            **{name: peak(name) for name in ("peak_joint_speed", "peak_tool_speed", "native_peak_joint_speed",
+                                               "native_peak_tool_speed")},
+            "within_limits_rate": mean("within_limits"),
+            "retimed_rate": mean("retimed"),
+            "failed_episodes": len(group) - len(measured),
         })
     return summary
 
@@ -242,19 +265,21 @@ def summary_table(summary: Sequence[dict[str, Any]]):
     def number(value: float, digits: int = 3) -> str:
         return "-" if math.isnan(value) else f"{value:.{digits}f}"
 
+    def percent(value: float) -> str:
+        return "-" if math.isnan(value) else f"{100 * value:.0f}%"
+
     table = Table(title="Planners on held-out scenarios (metrics in the true viewpoint; "
-                        "eq. = every path on one minimum-jerk time law)")
-    for column, justify in (("planner", "left"), ("view", "left"), ("n", "right"), ("succ 2cm", "right"),
-                            ("succ 10cm", "right"), ("t goal s", "right"), ("path m", "right"),
-                            ("min proj d m", "right"), ("legib.", "right"), ("legib. eq.", "right"),
-                            ("to goal", "right"), ("to goal eq.", "right"), ("max q' rad/s", "right"),
-                            ("max tip m/s", "right"), ("in limits", "right"), ("retimed", "right")):
-        table.add_column(column, justify="left" if justify == "left" else "right", no_wrap=column in ("planner", "view"))
+                        "eq. = every path on one minimum-jerk time law; failed = no motion within the limits)")
+    for column in ("planner", "view", "n", "succ 2cm", "succ 10cm", "t goal s", "path m", "min proj d m", "legib.",
+                   "legib. eq.", "to goal", "to goal eq.", "max q' rad/s", "max tip m/s", "in limits", "retimed",
+                   "failed"):
+        table.add_column(column, justify="left" if column in ("planner", "view") else "right",
+                         no_wrap=column in ("planner", "view"))
     for s in summary:
-        table.add_row(s["planner"], s["viewpoint"], str(s["episodes"]), f"{100 * s['success_rate']:.0f}%",
-                      f"{100 * s['success_rate_10cm']:.0f}%", number(s["time_to_goal"], 2), f"{s['path_length']:.3f}",
-                      f"{s['min_projected_distraction']:.3f}", number(s["legibility"]), number(s["legibility_equal"]),
+        table.add_row(s["planner"], s["viewpoint"], str(s["episodes"]), percent(s["success_rate"]),
+                      percent(s["success_rate_10cm"]), number(s["time_to_goal"], 2), number(s["path_length"]),
+                      number(s["min_projected_distraction"]), number(s["legibility"]), number(s["legibility_equal"]),
                       number(s["legibility_to_goal"]), number(s["legibility_to_goal_equal"]),
-                      f"{s['peak_joint_speed']:.2f}", f"{s['peak_tool_speed']:.2f}",
-                      f"{100 * s['within_limits_rate']:.0f}%", f"{100 * s['retimed_rate']:.0f}%")
+                      number(s["peak_joint_speed"], 2), number(s["peak_tool_speed"], 2),
+                      percent(s["within_limits_rate"]), percent(s["retimed_rate"]), str(s["failed_episodes"]))
     return table

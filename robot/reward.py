@@ -59,16 +59,17 @@ for the expert's geometry). With a cap c the goal term becomes
     r_goal_shaping = k * a1 * (max(d_goal - c, 0) - gamma * max(d_goal' - c, 0))   (potential-based)
 
 (d_goal before the step, d_goal' after it). Within c of the goal it is Eq. 1's term and the shaping
-is 0; farther away a step costs a1 * c whatever the distance, and the shaping, the potential
-Phi = -a1 * max(d_goal - c, 0) (Ng et al., 1999), keeps Eq. 1's pull of a1 per metre towards the
-goal while its discounted sum over an episode, a1 * (max(d_0 - c, 0) - gamma^T max(d_T - c, 0)),
-depends on where the path starts and ends and not on how long it takes. ``shaping_discount`` must
-be the learner's gamma (``SACConfig`` checks it) for that sum to telescope. ``goal_shaping_weight``
-(k, 1 by default) scales the shaping to k * a1 per metre: any k leaves the telescoped sum a
-function of the start and the end, so which path is best does not change, but Eq. 1's -a1 * d
-every step pulls a learner towards the goal about 1 / (1 - gamma) times harder than the shaping
-at k = 1 (the value of a state falls by a1 per metre for every step still to come), and the runs
-with k = 1 did not learn to reach (docs/planners.md).
+is 0; farther away a step costs a1 * c whatever the distance, and the shaping, from the potential
+Phi = -k * a1 * max(d_goal - c, 0) (Ng et al., 1999), pays k * a1 per metre of approach while its
+discounted sum over an episode, k * a1 * (max(d_0 - c, 0) - gamma^T max(d_T - c, 0)), depends on
+where the path starts and ends and not on how long it takes. ``shaping_discount`` must be the
+learner's gamma (``SACConfig`` checks it) for that sum to telescope. ``goal_shaping_weight`` (k,
+1 by default) scales it: any k leaves the sum a function of the start and the end, so which path
+is best does not change. Measured (docs/planners.md), no k tried (1, 10, 30) learned to reach:
+SAC bootstraps through the time limit and sees no clock, so a potential-based shaping shifts
+every state's value by Phi and changes no action's worth against another; what pulls the tool in
+is then a1 * c a step, against Eq. 1's a1 * d_goal. The option is kept for that record, not as a
+remedy.
 
 A fourth option charges the path itself (``path_length_weight``, 0 by default: off):
 

@@ -45,7 +45,11 @@ class RetimingConfig:
     # points only, and the clip measures speed by finite differences between 25 Hz samples.
     margin: float = 0.97
     grid_per_sample: int = 4  # toppra grid points per original sample interval
-    attempts: int = 4  # each failed check tightens the margin by ``tighten``
+    # Each failed check tightens the margin by ``tighten`` times the measured overshoot (limit /
+    # peak, at the samples or between them, whichever is worse): the arm's interpolation between
+    # 25 Hz samples can run 10% faster than the chords toppra's samples hold to (a policy's
+    # curving path; measured on held-out scene 10022), which a fixed step needs five tries for.
+    attempts: int = 4
     tighten: float = 0.97
     # The check, before and after, also looks between the samples: the joint angles interpolated
     # (PCHIP, as robot.xarm_export sends them) at this rate, so that the motion is within the
@@ -158,6 +162,11 @@ def interpolated_peaks(trajectory: Trajectory, rate: float, limits: ArmLimits = 
     return motion_peaks(fine, joints, tips, limits)
 
 
+def speed_ratio(peaks: MotionPeaks, limits: ArmLimits = XARM6_LIMITS) -> float:
+    """The peak speeds as a fraction of the limits, the worse of joint and tool tip (> 1: over)."""
+    return max(peaks.joint_speed / float(limits.joint_speed_array.min()), peaks.tool_speed / limits.tool_speed)
+
+
 def within_limits(trajectory: Trajectory, limits: ArmLimits = XARM6_LIMITS,
                   config: RetimingConfig = RetimingConfig()) -> bool:
     """Within ``limits`` at the samples and between them (at ``config.check_rate``)."""
@@ -180,17 +189,22 @@ def retime_to_limits(trajectory: Trajectory, limits: ArmLimits = XARM6_LIMITS,
     period = sample_period(trajectory)
     margin = config.margin
     ranges = np.asarray(limits.joint_ranges)
+    tried = []
     for _ in range(config.attempts):
         times, joints = _toppra_joints(trajectory, limits, margin, config.grid_per_sample, period)
         joints = np.clip(joints, ranges[:, 0], ranges[:, 1])  # the spline may graze a range end between samples
         after_traj = _with_joints(trajectory, times, joints, {})
         after = motion_peaks(after_traj.times, after_traj.joints, after_traj.tip_positions, limits)
-        if after.within_limits and interpolated_peaks(after_traj, config.check_rate, limits).within_limits:
+        between = interpolated_peaks(after_traj, config.check_rate, limits)
+        if after.within_limits and between.within_limits:
             break
-        margin *= config.tighten
+        overshoot = max(speed_ratio(after, limits), speed_ratio(between, limits))
+        tried.append(f"margin {margin:.3f}: {between.joint_speed:.3f} rad/s, {between.tool_speed:.3f} m/s")
+        margin *= config.tighten / max(overshoot, 1.0)
     else:
-        raise TimingError(f"retiming the {trajectory.planner} trajectory left it outside the limits "
-                          f"(peak joint speed {after.joint_speed:.3f} rad/s, tool speed {after.tool_speed:.3f} m/s)")
+        raise TimingError(f"retiming the {trajectory.planner} trajectory left it outside the limits as the arm "
+                          f"plays it (peak joint and tool speed between samples at {config.check_rate:g} Hz; "
+                          f"{'; '.join(tried)})")
     after_traj.metadata = {**trajectory.metadata, "retimed": {
         "by": "toppra", "margin": round(margin, 4), "checked_at_hz": config.check_rate,
         "duration_before": trajectory.duration, "duration_after": after_traj.duration,
@@ -299,7 +313,7 @@ def equal_timing(trajectory: Trajectory, arrival_time: float, duration: float, *
     if peaks.within_limits:  # and between the samples, as an arm would play it
         peaks = interpolated_peaks(timed, RetimingConfig().check_rate, limits)
     if not peaks.within_limits:
-        ratio = max(peaks.joint_speed / float(limits.joint_speed_array.min()), peaks.tool_speed / limits.tool_speed)
+        ratio = speed_ratio(peaks, limits)
         raise TimingError(f"arrival in {arrival_time:.2f} s is too fast for this {trajectory.planner} path "
                           f"(peak joint speed {peaks.joint_speed:.2f} rad/s, tool-tip speed {peaks.tool_speed:.2f} m/s); "
                           f"it needs about {arrival_time * ratio:.2f} s or more")

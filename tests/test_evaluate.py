@@ -88,3 +88,38 @@ def test_summary_takes_speed_peaks_as_maxima_and_rates(scenario, slow_and_fast):
 def test_bad_equal_timing_config_is_refused():
     with pytest.raises(ValueError, match="equal_arrival_time"):
         ev.EvaluationConfig(equal_arrival_time=5.0, equal_duration=4.0)
+
+
+class LeavesAJointRange:
+    """The straight reach with its elbow (J3, range -225..11 deg) bent to 20 deg on odd seeds:
+    no timing can make that motion, and ``WithinLimits`` says so with a TimingError."""
+
+    name = "leaves-range"
+
+    def plan(self, scenario):
+        reach = straight_reach(scenario, duration=3.0)
+        if scenario.seed % 2:
+            reach.joints[len(reach) // 2:, 2] = np.radians(20.0)
+        return reach
+
+
+def test_an_episode_without_a_motion_is_a_recorded_failure_not_a_lost_run(tmp_path):
+    from planners.base import WithinLimits, make_planner
+
+    config = ev.EvaluationConfig(episodes=2, viewpoints=("side",))
+    result = ev.evaluate(config, {"straight": make_planner("straight"), "leaves-range": WithinLimits(LeavesAJointRange())},
+                         progress=False)
+    rows = {(r["planner"], r["seed"]): r for r in result.rows}
+    assert len(rows) == 4  # both planners, both scenes: nothing lost
+    failed = rows[("leaves-range", 10_001)]
+    assert failed["error"].startswith("TimingError: ") and "joint range" in failed["error"]
+    assert failed["success"] is False and math.isnan(failed["legibility"]) and math.isnan(failed["path_length"])
+    assert rows[("leaves-range", 10_000)]["error"] == "" and rows[("leaves-range", 10_000)]["success"]
+    summary = {s["planner"]: s for s in result.summary}
+    assert summary["leaves-range"]["failed_episodes"] == 1 and summary["leaves-range"]["success_rate"] == 0.5
+    # the means are those of the episode that has a motion
+    assert summary["leaves-range"]["legibility"] == pytest.approx(rows[("leaves-range", 10_000)]["legibility"])
+    assert summary["leaves-range"]["within_limits_rate"] == 1.0
+    assert summary["straight"]["failed_episodes"] == 0
+    text = ev.write_csv(result.rows, tmp_path / "rows.csv", ev.ROW_FIELDS).read_text()
+    assert "TimingError" in text and text.splitlines()[0].endswith(",error")

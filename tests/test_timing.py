@@ -103,6 +103,37 @@ def test_sac_trajectory_retimed_on_its_path(sac_trajectory):
     assert retimed.duration >= sac_trajectory.duration
 
 
+@pytest.fixture(scope="module")
+def curving_motion():
+    """A curving path whose samples are within the limits and whose interpolation is not: the
+    sac-arc-w300-demos seed-0 policy on held-out scene 10022, side (0.97 m/s at the samples,
+    1.055 m/s between them, as the arm's PCHIP plays it)."""
+    from planners.sac import DATA
+
+    policy = DATA / "sac-legible-arc-w300-demos" / "seed0" / "policy.zip"
+    return make_planner("sac-arc-w300-demos", limits=None, policy_path=policy).plan(
+        Scenario.sample(10_022, viewpoint=Viewpoint.parse("side")))
+
+
+def test_overshoot_between_samples_tightens_the_margin_by_what_was_measured(curving_motion):
+    """toppra's samples hold to the margin while the interpolation between them runs ~9% faster,
+    so a fixed 0.97 step needed five tries (four failed, and `legible evaluate` stopped on it).
+    Tightening by the measured overshoot retimes it at the second try."""
+    assert peaks(curving_motion).within_limits and not interpolated_peaks(curving_motion, 250.0).within_limits
+    retimed = retime_to_limits(curving_motion)
+    assert peaks(retimed).within_limits and interpolated_peaks(retimed, 250.0).within_limits
+    assert 0.85 < retimed.metadata["retimed"]["margin"] < 0.97 * 0.97  # one step, past the old second try
+    assert distance_to_polyline(retimed.tip_positions, curving_motion.tip_positions).max() < 0.005
+
+
+def test_retiming_that_cannot_fit_says_what_it_tried(curving_motion):
+    """Out of attempts, the error names the speeds between the samples at each margin tried."""
+    from robot.timing import RetimingConfig
+
+    with pytest.raises(TimingError, match=r"as the arm plays it .*margin 0\.970: [0-9.]+ rad/s, 1\.0[0-9]+ m/s"):
+        retime_to_limits(curving_motion, config=RetimingConfig(attempts=1))
+
+
 def test_within_limits_comes_back_unchanged():
     slow = straight_reach(Scenario.on_the_way("top"), duration=4.0)
     assert peaks(slow).within_limits

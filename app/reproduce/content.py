@@ -3,6 +3,7 @@ composed from the stages' outputs into ``app.reproduce.report`` blocks."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict
 from typing import Any
 
@@ -17,7 +18,7 @@ CLAIM_NAMES = {"bc-equals-expert": "BC ≈ expert", "bc-top": "BC > expert from 
 
 
 def _pct(value: float | None) -> str:
-    return cell_text(None if value is None else f"{100 * value:.0f}%")
+    return cell_text(None if value is None or math.isnan(value) else f"{100 * value:.0f}%")
 
 
 def compose(run: dict[str, Any]) -> Report:
@@ -160,10 +161,11 @@ def _evaluation(report: Report, evaluation: dict) -> None:
                        s["legibility"], s["legibility_equal"], s["legibility_to_goal"], s["legibility_to_goal_equal"],
                        _diff(s["legibility"], s["legibility_equal"])] for s in summary], caption="Evaluation"))
     report.add(Table(["planner", "view", "time to goal (s)", "peak joint (rad/s)", "peak tool (m/s)", "within limits",
-                      "retimed", "own peak joint (rad/s)", "own peak tool (m/s)"],
+                      "retimed", "own peak joint (rad/s)", "own peak tool (m/s)", "no motion within limits"],
                      [[s["planner"], s["viewpoint"], cell_text(s["time_to_goal"], 2), cell_text(s["peak_joint_speed"], 2),
                        cell_text(s["peak_tool_speed"], 2), _pct(s["within_limits_rate"]), _pct(s["retimed_rate"]),
-                       cell_text(s["native_peak_joint_speed"], 2), cell_text(s["native_peak_tool_speed"], 2)]
+                       cell_text(s["native_peak_joint_speed"], 2), cell_text(s["native_peak_tool_speed"], 2),
+                       s.get("failed_episodes", 0)]
                       for s in summary],
                      caption=f"Speed (the xArm6's limits: {max(XARM6_LIMITS.joint_speed):.2f} rad/s per joint, "
                              f"{XARM6_LIMITS.tool_speed:g} m/s at the tool)"))
