@@ -189,11 +189,14 @@ def evaluate(config: EvaluationConfig = EvaluationConfig(), planners: dict[str, 
             continue
         started = time.perf_counter()
         try:
-            metrics = episode_metrics(planners[name].plan(scenario), scenario.viewpoint, config)
+            trajectory = planners[name].plan(scenario)
         except TimingError as err:  # no motion within the arm's limits: the planner's failure, not the run's
-            metrics = failed_episode_metrics(f"{type(err).__name__}: {err}")
+            trajectory, metrics = None, failed_episode_metrics(f"{type(err).__name__}: {err}")
+        seconds = time.perf_counter() - started
+        if trajectory is not None:
+            metrics = episode_metrics(trajectory, scenario.viewpoint, config)
         rows.append({"planner": name, "viewpoint": scenario.viewpoint.label, "seed": scenario.seed,
-                     **metrics, "plan_seconds": time.perf_counter() - started})
+                     **metrics, "plan_seconds": seconds})
     return EvaluationResult(rows, summarise(rows), skipped)
 
 
