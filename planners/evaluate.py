@@ -59,6 +59,11 @@ SUMMARY_FIELDS = ("planner", "viewpoint", "episodes", "success_rate", "success_r
                   "legibility_equal", "legibility_to_goal_equal", "peak_joint_speed", "peak_tool_speed",
                   "within_limits_rate", "retimed_rate", "native_peak_joint_speed", "native_peak_tool_speed",
                   "failed_episodes")
+# What an episode measures of its motion (empty in the row of an episode that has none): the
+# summary's means and its peaks.
+MEANS = ("time_to_goal", "path_length", "min_projected_distraction", "legibility", "legibility_to_goal",
+         "legibility_equal", "legibility_to_goal_equal")
+PEAKS = ("peak_joint_speed", "peak_tool_speed", "native_peak_joint_speed", "native_peak_tool_speed")
 
 
 @dataclass(frozen=True)
@@ -113,10 +118,7 @@ def episode_metrics(trajectory: Trajectory, viewpoint: Viewpoint,
 def failed_episode_metrics(error: str) -> dict[str, Any]:
     """The row of an episode whose planner gave no motion the arm can make: unsuccessful, every
     measured quantity empty, and why."""
-    measured = ("time_to_goal", "path_length", "min_projected_distraction", "legibility", "legibility_to_goal",
-                "legibility_equal", "legibility_to_goal_equal", "peak_joint_speed", "peak_tool_speed",
-                "native_peak_joint_speed", "native_peak_tool_speed", "final_distance")
-    return {"success": False, "success_10cm": False, **dict.fromkeys(measured, math.nan),
+    return {"success": False, "success_10cm": False, **dict.fromkeys((*MEANS, *PEAKS, "final_distance"), math.nan),
             "within_limits": False, "retimed": False, "error": error}
 
 
@@ -217,18 +219,14 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             return _nanmean([float(r[name]) for r in group])
 
         def peak(name: str, group: list = measured) -> float:
-            values = [r[name] for r in group if not math.isnan(r[name])]
-            return float(np.max(values)) if values else math.nan
+            return float(np.max([r[name] for r in group])) if group else math.nan
 
         summary.append({
             "planner": planner, "viewpoint": view, "episodes": len(group),
             "success_rate": float(np.mean(column("success"))),
             "success_rate_10cm": float(np.mean(column("success_10cm"))),
-            **{name: mean(name) for name in ("time_to_goal", "path_length", "min_projected_distraction",
-                                               "legibility", "legibility_to_goal", "legibility_equal",
-                                               "legibility_to_goal_equal")},
-            **{name: peak(name) for name in ("peak_joint_speed", "peak_tool_speed", "native_peak_joint_speed",
-                                               "native_peak_tool_speed")},
+            **{name: mean(name) for name in MEANS},
+            **{name: peak(name) for name in PEAKS},
             "within_limits_rate": mean("within_limits"),
             "retimed_rate": mean("retimed"),
             "failed_episodes": len(group) - len(measured),

@@ -3,7 +3,9 @@
 ``train_sac`` trains with stable-baselines3, evaluates on fixed held-out scenarios every
 ``eval_every`` steps (success within 2 cm and within 10 cm, return, per viewpoint) into a
 learning-curve CSV, checkpoints the model and its replay buffer (git-ignored) so that an
-interrupted run resumes where it stopped.
+interrupted run resumes where it stopped, and keeps the policy of its best evaluation
+(``best_policy.zip``, ``best.json``: model selection on the training-time scenes, which the
+held-out scenes of ``legible evaluate`` never meet).
 
 RL-Mix is the same policy told the other viewpoint (side <-> top) while the motion is judged,
 and filmed, from the true one. The planners of the runs beyond the paper (other rewards,
@@ -42,6 +44,8 @@ DEFAULT_POLICY = DATA / RUN_FOLDERS["v1"] / "seed0" / "policy.zip"
 CURVE_COLUMNS = ["timesteps", "wall_minutes", "mean_return", "success_rate", "success_rate_10cm",
                  "median_final_distance", "success_rate_side", "success_rate_top"]
 EVAL_SEED_BASE = 1_000_000  # evaluation scenarios never coincide with training resets
+BEST_POLICY = "best_policy.zip"  # the policy at the run's best training-time evaluation
+BEST_RECORD = "best.json"  # which evaluation that was, and its figures
 
 
 @dataclass(frozen=True)
@@ -120,16 +124,52 @@ def evaluate_policy_success(model, env: LegibleReachEnv, episodes: int, seed_bas
     }
 
 
+def selection_key(stats: dict[str, float]) -> tuple[float, float]:
+    """How training-time evaluations rank for ``best_policy.zip``: success within 2 cm first (the
+    figure the runs fall short on when a seed oscillates late), then the return (Eq. 1 plus the
+    run's own terms, so a legibility reward ranks legibility among policies that reach)."""
+    return (stats["success_rate"], stats["mean_return"])
+
+
+def read_best(out_dir: Path) -> dict | None:
+    """The run's best evaluation so far (``best.json``), or None when it has none."""
+    import json
+
+    path = out_dir / BEST_RECORD
+    if not path.exists() or not (out_dir / BEST_POLICY).exists():
+        return None
+    try:
+        return dict(json.loads(path.read_text()))
+    except ValueError as err:
+        raise RunFolderError(f"{path} is not valid JSON ({err}); delete it and {BEST_POLICY} to start the "
+                             "selection afresh") from err
+
+
+def _keep_if_best(model, out_dir: Path, row: dict, best: dict | None) -> dict | None:
+    """Save ``model`` as the run's best policy when evaluation ``row`` outranks ``best`` (an
+    equal rank keeps the earlier one); returns the best row after it."""
+    import json
+
+    if best is not None and selection_key(row) <= selection_key(best):
+        return best
+    model.save(out_dir / "best_policy.tmp.zip")
+    (out_dir / "best_policy.tmp.zip").replace(out_dir / BEST_POLICY)
+    (out_dir / BEST_RECORD).write_text(json.dumps(row, indent=2))
+    return row
+
+
 def _make_callback(config: SACConfig, out_dir: Path, buffer_path: Path, curve_path: Path, started_at: float,
                    wall_offset: float):
     from stable_baselines3.common.callbacks import BaseCallback
 
     class EvalAndCheckpoint(BaseCallback):
-        """Learning curve rows every ``eval_every`` steps; checkpoint every ``checkpoint_every``."""
+        """Learning curve rows every ``eval_every`` steps, the best of them kept as
+        ``best_policy.zip``; checkpoint every ``checkpoint_every``."""
 
         def __init__(self):
             super().__init__()
             self.eval_env = LegibleReachEnv(config.env)
+            self.best = read_best(out_dir)
 
         def _on_step(self) -> bool:
             t = self.num_timesteps
@@ -143,6 +183,7 @@ def _make_callback(config: SACConfig, out_dir: Path, buffer_path: Path, curve_pa
                     if new:
                         writer.writeheader()
                     writer.writerow(row)
+                self.best = _keep_if_best(self.model, out_dir, row, self.best)
                 print(f"[sac] {t:>7} steps  {minutes:6.1f} min  return {stats['mean_return']:8.1f}  "
                       f"success {stats['success_rate']:.2f} (10 cm {stats['success_rate_10cm']:.2f})  "
                       f"median final {100 * stats['median_final_distance']:.1f} cm", flush=True)
@@ -180,9 +221,10 @@ def refill_replay_buffer(model, steps: int) -> None:
 def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = None, resume: bool = False,
               config: SACConfig = SACConfig(), progress_bar: bool = True) -> Path:
     """Train SAC for ``steps`` environment steps in total (a resumed run continues to that
-    total). Writes ``policy.zip`` (final), ``checkpoint.zip``, ``curve.csv`` and ``config.json``
-    into ``out_dir`` (default ``default_run_dir``: data/sac-v1/seedN for Eq. 1 on v1, a ``-demos``
-    folder beside it with ``config.demonstrations``); returns the policy path.
+    total). Writes ``policy.zip`` (final), ``checkpoint.zip``, ``curve.csv``, ``config.json`` and
+    ``best_policy.zip`` with ``best.json`` (the best training-time evaluation, ``selection_key``)
+    into ``out_dir`` (default ``default_run_dir``: data/sac-v1/seedN for Eq. 1 on v1, a
+    ``-demos`` folder beside it with ``config.demonstrations``); returns the policy path.
     Raises ``RunFolderError`` (before anything is written) when ``out_dir`` holds a run trained on
     another env."""
     import json
@@ -224,9 +266,14 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
                 writer.writerows(rows)
         remaining = max(0, steps - model.num_timesteps)
         print(f"[sac] resuming seed {seed} at {model.num_timesteps} steps; {remaining} to go")
+        best = read_best(out_dir)
+        if best is not None and int(best["timesteps"]) > model.num_timesteps:
+            # Kept after the checkpoint the run goes on from: its rank is no longer this run's.
+            for name in (BEST_POLICY, BEST_RECORD):
+                (out_dir / name).unlink()
     else:
-        if curve_path.exists():
-            curve_path.unlink()
+        for stale in (curve_path, out_dir / BEST_POLICY, out_dir / BEST_RECORD):
+            stale.unlink(missing_ok=True)
         model = SAC(
             "MlpPolicy", env, buffer_size=config.buffer_size, batch_size=config.batch_size, gamma=config.gamma,
             learning_rate=config.learning_rate, tau=config.tau, learning_starts=config.learning_starts,

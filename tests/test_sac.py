@@ -436,3 +436,39 @@ def test_a_run_resumes_only_with_the_learner_settings_and_demonstrations_it_star
     check_run_folder(TINY.env, run, True, settings(TINY))
     with pytest.raises(RunFolderError, match="demonstrations"):
         check_run_folder(TINY.env, run, True, settings(with_demos))
+
+
+def test_the_run_keeps_its_best_evaluation_and_a_resume_goes_on_ranking_against_it(tmp_path):
+    """``best_policy.zip`` is the policy at the curve's best row (success at 2 cm, then return),
+    ``best.json`` that row; a resume ranks its new evaluations against it; a fresh start in the
+    folder forgets it; a best kept after the checkpoint a resume goes on from is dropped."""
+    import json
+
+    from planners.sac import BEST_POLICY, BEST_RECORD, selection_key
+
+    config = SACConfig(learning_starts=50, eval_every=50, eval_episodes=2, checkpoint_every=100,
+                       batch_size=32, buffer_size=10_000, net_arch=(32, 32))
+    out = tmp_path / "seed0"
+    train_sac(seed=0, steps=200, out_dir=out, config=config, progress_bar=False)
+    rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader((out / "curve.csv").open())]
+    best = json.loads((out / BEST_RECORD).read_text())
+    top = max(rows, key=selection_key)  # max() keeps the first of equals, as the run does
+    assert best["timesteps"] == top["timesteps"]
+    assert best["mean_return"] == pytest.approx(top["mean_return"])
+    assert load_policy(out / BEST_POLICY).num_timesteps == top["timesteps"]
+
+    # A resume from the 200-step checkpoint: its evaluations compete with the recorded best.
+    train_sac(seed=0, steps=300, out_dir=out, resume=True, config=config, progress_bar=False)
+    rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader((out / "curve.csv").open())]
+    assert [r["timesteps"] for r in rows] == [50, 100, 150, 200, 250, 300]
+    top = max(rows, key=selection_key)
+    assert json.loads((out / BEST_RECORD).read_text())["timesteps"] == top["timesteps"]
+    assert load_policy(out / BEST_POLICY).num_timesteps == top["timesteps"]
+
+    # A best from beyond the checkpoint (the run went on and was stopped before saving again).
+    (out / BEST_RECORD).write_text(json.dumps({**top, "timesteps": 10_000, "success_rate": 2.0}))
+    train_sac(seed=0, steps=350, out_dir=out, resume=True, config=config, progress_bar=False)
+    assert json.loads((out / BEST_RECORD).read_text())["timesteps"] == 350  # the only row ranked since
+
+    train_sac(seed=0, steps=50, out_dir=out, config=config, progress_bar=False)
+    assert json.loads((out / BEST_RECORD).read_text())["timesteps"] == 50
