@@ -8,6 +8,7 @@ One module-level function per command, so each can be imported and called (or te
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -286,6 +287,7 @@ def train_curves_command(
 ) -> None:
     """Plot the SAC learning curves of all seeds (paper Fig. 5: mean +- SD of return and success)."""
     from planners.curves import DEFAULT_CURVES_ROOT, load_curves, plot_learning_curves, steps_to_target
+    from planners.sac import BEST_POLICY, read_best
 
     root = root or DEFAULT_CURVES_ROOT
     try:
@@ -298,6 +300,12 @@ def train_curves_command(
         status = (f"success >= 95% from {reached[0]:,} steps on ({reached[1]:.0f} min)" if reached
                   else "success not yet >= 95% to the end")
         console.print(f"{seed}: {int(last['timesteps']):,} steps in {last['wall_minutes']:.0f} min; {status}")
+        best = read_best(root / seed)
+        if best is not None:
+            views = ", ".join(f"{view} {best[f'success_rate_{view}']:.0%}" for view in ("side", "top")
+                              if not math.isnan(best[f"success_rate_{view}"]))
+            console.print(f"  best evaluation: {int(best['timesteps']):,} steps, success {best['success_rate']:.0%}"
+                          f"{f' ({views})' if views else ''}, return {best['mean_return']:.1f}: {seed}/{BEST_POLICY}")
     console.print(f"[green]wrote[/] {png} and {png.with_suffix('.csv')}")
 
 

@@ -307,3 +307,16 @@ def test_train_sac_takes_the_progress_rule_only_with_the_progress_term(tmp_path)
                             "middle", "--steps", "10", "--out", str(out))
     assert result.exit_code == 2 and "score, trapezoid, end" in output, output
     assert not out.exists()
+
+
+def test_train_curves_names_each_runs_best_evaluation(tmp_path):
+    from planners.sac import BEST_RECORD, SACConfig, train_sac
+
+    config = SACConfig(learning_starts=50, eval_every=50, eval_episodes=2, checkpoint_every=100,
+                       batch_size=32, buffer_size=10_000, net_arch=(32, 32))
+    train_sac(seed=0, steps=150, out_dir=tmp_path / "seed0", config=config, progress_bar=False)
+    best = json.loads((tmp_path / "seed0" / BEST_RECORD).read_text())
+    result, output = invoke("train", "curves", "--root", str(tmp_path))
+    assert result.exit_code == 0, output
+    assert f"best evaluation: {int(best['timesteps'])} steps, success {best['success_rate']:.0%}" in output
+    assert "seed0/best_policy.zip" in output
