@@ -2,10 +2,10 @@
 
 ``train_sac`` trains with stable-baselines3, evaluates on fixed held-out scenarios every
 ``eval_every`` steps (success within 2 cm and within 10 cm, return, per viewpoint) into a
-learning-curve CSV, checkpoints the model and its replay buffer (git-ignored) so that an
-interrupted run resumes where it stopped, and keeps the policy of its best evaluation
-(``best_policy.zip``, ``best.json``: model selection on the training-time scenes, which the
-held-out scenes of ``legible evaluate`` never meet).
+learning-curve CSV, checkpoints the model and its replay buffer (``planners.replay_store``:
+compact, committed with the checkpoint) so that an interrupted run resumes where it stopped,
+and keeps the policy of its best evaluation (``best_policy.zip``, ``best.json``: model selection
+on the training-time scenes, which the held-out scenes of ``legible evaluate`` never meet).
 
 RL-Mix is the same policy told the other viewpoint (side <-> top) while the motion is judged,
 and filmed, from the true one. The planners of the runs beyond the paper (other rewards,
@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planners.replay_store import load_replay_buffer, save_replay_buffer
 from planners.sac_runs import (  # noqa: F401 (RUN_FOLDERS, RUN_CONFIG, ...: where callers have found them)
     DATA,
     DEMOS_SUFFIX,
@@ -46,6 +47,8 @@ CURVE_COLUMNS = ["timesteps", "wall_minutes", "mean_return", "success_rate", "su
 EVAL_SEED_BASE = 1_000_000  # evaluation scenarios never coincide with training resets
 BEST_POLICY = "best_policy.zip"  # the policy at the run's best training-time evaluation
 BEST_RECORD = "best.json"  # which evaluation that was, and its figures
+REPLAY_BUFFER = "replay_buffer.npz"  # the transitions so far, small enough to commit (planners.replay_store)
+LEGACY_REPLAY_BUFFER = "replay_buffer.pkl"  # SB3's pickle of the whole 1M-row buffer (330 MB), git-ignored
 
 
 @dataclass(frozen=True)
@@ -198,9 +201,7 @@ def save_checkpoint(model, out_dir: Path, buffer_path: Path) -> None:
     tmp = out_dir / "checkpoint.tmp.zip"
     model.save(tmp)
     tmp.replace(out_dir / "checkpoint.zip")
-    buffer_path.parent.mkdir(parents=True, exist_ok=True)
-    model.save_replay_buffer(buffer_path.with_suffix(".tmp.pkl"))
-    buffer_path.with_suffix(".tmp.pkl").replace(buffer_path)
+    save_replay_buffer(model.replay_buffer, buffer_path)
 
 
 def refill_replay_buffer(model, steps: int) -> None:
@@ -240,7 +241,7 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     out_dir = Path(out_dir) if out_dir else default_run_dir(config.env, seed, demos=bool(config.demonstrations))
     check_run_folder(config.env, out_dir, resume, {key: getattr(config, key) for key in TRAINING_KEYS})
     out_dir.mkdir(parents=True, exist_ok=True)
-    buffer_path = out_dir / "replay_buffer.pkl"  # large; git-ignored, kept for --resume
+    buffer_path = out_dir / REPLAY_BUFFER  # compact (planners.replay_store): shipped with the checkpoint
     curve_path = out_dir / "curve.csv"
     env = Monitor(LegibleReachEnv(config.env))
     env.reset(seed=seed)
@@ -250,8 +251,12 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
         if not checkpoint.exists():
             raise FileNotFoundError(f"no checkpoint to resume at {checkpoint}; train without --resume first")
         model = SAC.load(checkpoint, env=env, device="cpu", **_demo_buffer(config))
+        legacy = out_dir / LEGACY_REPLAY_BUFFER
         if buffer_path.exists():
-            model.load_replay_buffer(buffer_path)
+            count = load_replay_buffer(model.replay_buffer, buffer_path)
+            print(f"[sac] {count} transitions back from {buffer_path}")
+        elif legacy.exists():  # SB3's pickle, written by runs before the compact buffer
+            model.load_replay_buffer(legacy)
         else:
             print(f"[sac] replay buffer {buffer_path} not found: refilling one with {config.resume_refill} "
                   "steps of the policy's own actions before updates resume")

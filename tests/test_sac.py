@@ -6,6 +6,7 @@ import csv
 import numpy as np
 import pytest
 
+from planners.replay_store import load_replay_buffer
 from planners.sac import (
     CURVE_COLUMNS,
     RLMixPlanner,
@@ -94,10 +95,10 @@ def test_resume_without_its_replay_buffer_refills_one_with_the_policy_first(tmp_
     out = tmp_path / "seed0"
     train_sac(seed=0, steps=150, out_dir=out, config=config, progress_bar=False)
     first_log = (out / "sb3_log" / "progress.csv").read_text()
-    (out / "replay_buffer.pkl").unlink()
+    (out / "replay_buffer.npz").unlink()
     train_sac(seed=0, steps=300, out_dir=out, resume=True, config=config, progress_bar=False)
     resumed = SAC.load(out / "checkpoint.zip", device="cpu")
-    resumed.load_replay_buffer(out / "replay_buffer.pkl")
+    load_replay_buffer(resumed.replay_buffer, out / "replay_buffer.npz")
     assert resumed.num_timesteps == 300
     assert resumed.replay_buffer.size() == 300 - 150  # 60 refilled + 90 trained, none lost or doubled
     assert (out / "sb3_log" / "progress.csv").read_text() == first_log

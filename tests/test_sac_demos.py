@@ -114,11 +114,12 @@ def test_replays_are_cached_under_a_key_of_what_they_depend_on(tiny_library, tmp
         cached_demonstration_transitions(tiny_library, ARC, viewpoints=("-45,30",), cache_dir=cache)
 
 
-def test_training_with_demonstrations_keeps_them_through_a_resume(tiny_library, tmp_path, monkeypatch):
+def test_training_with_demonstrations_keeps_them_through_a_resume(tiny_library, tmp_path, monkeypatch, capsys):
     from dataclasses import replace
 
     from stable_baselines3 import SAC
 
+    from planners.replay_store import load_replay_buffer
     from planners.sac import train_sac
     from planners.sac_variants import SACArcDemosPlanner
     from robot.scenario import Scenario
@@ -129,12 +130,16 @@ def test_training_with_demonstrations_keeps_them_through_a_resume(tiny_library, 
     out = tmp_path / "seed0"
     train_sac(seed=0, steps=150, out_dir=out, config=config, progress_bar=False)
     assert json.loads((out / "config.json").read_text())["demonstrations"] == str(tiny_library)
-    (out / "replay_buffer.pkl").unlink()  # as shipped: the resume refills one and shows the demos again
+    capsys.readouterr()
+    # The shipped buffer holds the policy's own transitions; the demonstrations are shown again.
     policy = train_sac(seed=0, steps=300, out_dir=out, config=config, progress_bar=False, resume=True)
+    printed = capsys.readouterr().out
+    assert "150 transitions back from" in printed and "refilling" not in printed
+    assert f"{2 * ARC.max_steps} transitions from 2 of 2 demonstrations" in printed
     model = SAC.load(out / "checkpoint.zip", device="cpu")
-    model.load_replay_buffer(out / "replay_buffer.pkl")
     assert isinstance(model.replay_buffer, DemoMixReplayBuffer)
-    assert model.replay_buffer.demos is not None and model.replay_buffer.demos.size() == 2 * ARC.max_steps
+    assert load_replay_buffer(model.replay_buffer, out / "replay_buffer.npz") == 300
+    assert model.replay_buffer.demos is None  # not stored: replayed from the library on every resume
     trajectory = SACArcDemosPlanner(policy).plan(Scenario.on_the_way("side"))
     assert trajectory.planner == "sac-arc-demos" and len(trajectory) > 1
 

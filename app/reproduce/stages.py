@@ -53,7 +53,7 @@ def retrain(cache: StageCache, config: ReproduceConfig) -> Artefacts:
     interrupted SAC run resumes from its checkpoint (and replay buffer, deleted once it is done)."""
     from planners.base import make_planner
     from planners.bc import DEFAULT_TRAINING_DEMOS, BCConfig, train_bc
-    from planners.sac import train_sac
+    from planners.sac import REPLAY_BUFFER, train_sac
 
     settings = config.retrain
     assert settings is not None
@@ -73,8 +73,8 @@ def retrain(cache: StageCache, config: ReproduceConfig) -> Artefacts:
         def train_sac_stage(seed: int = seed, out: Path = out) -> dict:
             resume = (out / "checkpoint.zip").exists()
             policy = train_sac(seed=seed, steps=settings.sac_steps, out_dir=out, resume=resume)
-            # The replay buffer (about 320 MB a seed) only serves a resume; the finished stage needs none.
-            (out / "replay_buffer.pkl").unlink(missing_ok=True)
+            # The replay buffer (about 25 MB a seed at 200K) only serves a resume; the finished stage needs none.
+            (out / REPLAY_BUFFER).unlink(missing_ok=True)
             return {"policy": str(policy)}
 
         cache.run(f"retrain-sac-seed{seed}", {"steps": settings.sac_steps, "seed": seed}, train_sac_stage)
