@@ -237,6 +237,9 @@ def train_sac_command(
         None, help="also learn from this demonstration library (e.g. data/demos-views): its side and top demos "
                    "are replayed in the env and fill --demo-fraction of every batch; default folder gets '-demos'"),
     demo_fraction: float | None = typer.Option(None, help="share of every batch drawn from the demonstrations (0.5)"),
+    demo_viewpoints: str | None = typer.Option(
+        None, help="which of the library's demonstrations to show: viewpoint names separated by commas (default "
+                   "side,top) or 'all' (every drawn viewpoint too: for --continuous-views)"),
 ) -> None:
     """Soft actor-critic on LegibleReach-v1 (paper Table I; the options are for ablations)."""
     from dataclasses import replace
@@ -266,7 +269,17 @@ def train_sac_command(
             env_options["reward"] = RewardConfig(**reward_options, **_given(shaping_discount=gamma))
         if continuous_views:
             env_options["sampling"] = ScenarioSampling(viewpoint_range=ViewpointRange())
-        config = replace(SACConfig(), env=make(**env_options),
+        if demo_viewpoints is not None and not demos:
+            raise ValueError("--demo-viewpoints needs --demos (which library to show)")
+        if demo_viewpoints is not None:
+            views = None if demo_viewpoints.strip() == "all" else tuple(
+                v.strip() for v in demo_viewpoints.split(",") if v.strip())
+            if views == ():
+                raise ValueError("--demo-viewpoints names no viewpoint; give e.g. side,top or all")
+            config_options: dict[str, Any] = {"demo_viewpoints": views}
+        else:
+            config_options = {}
+        config = replace(SACConfig(), env=make(**env_options), **config_options,
                          **_given(learning_rate=learning_rate, gamma=gamma, eval_every=eval_every, eval_episodes=eval_episodes,
                                   buffer_size=buffer_size, demo_fraction=demo_fraction,
                                   demonstrations=str(demos) if demos else None))

@@ -76,7 +76,7 @@ class SACConfig:
     # sampled as ``demo_fraction`` of every batch (``planners.sac_demos``); None = none (Table I).
     demonstrations: str | None = None
     demo_fraction: float = 0.5
-    demo_viewpoints: tuple[str, ...] = ("side", "top")
+    demo_viewpoints: tuple[str, ...] | None = ("side", "top")  # None: every demonstration in the library
     env: EnvConfig = field(default_factory=EnvConfig)
 
     def __post_init__(self) -> None:

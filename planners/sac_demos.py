@@ -251,7 +251,7 @@ class DemoMixReplayBuffer(ReplayBuffer):
         return ReplayBufferSamples(*joined)  # type: ignore[arg-type]
 
 
-def show_demonstrations(model, directory: str | Path, env_config: EnvConfig, viewpoints: Iterable[str]) -> None:
+def show_demonstrations(model, directory: str | Path, env_config: EnvConfig, viewpoints: Iterable[str] | None) -> None:
     """Put the replayed library into ``model``'s ``DemoMixReplayBuffer`` and say what it holds."""
     shown = cached_demonstration_transitions(directory, env_config, viewpoints)
     model.replay_buffer.set_demonstrations(shown)

@@ -89,7 +89,8 @@ def describe_training(env: EnvConfig, settings: dict[str, Any] | None = None) ->
     if settings.get("gamma", PAPER_GAMMA) != PAPER_GAMMA:
         words += f", gamma {settings['gamma']:g}"
     if settings.get("demonstrations"):
-        words += f", with demonstrations ({Path(settings['demonstrations']).name})"
+        every = "demo_viewpoints" in settings and settings["demo_viewpoints"] is None
+        words += f", with demonstrations ({Path(settings['demonstrations']).name}{', every viewpoint' if every else ''})"
     return words
 
 

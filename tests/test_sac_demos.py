@@ -175,3 +175,29 @@ def test_a_changed_library_is_replayed_again(tiny_library, tmp_path, fast_side_d
     write_index(tiny_library, [("side.npz", edited), ("top.npz", DemoLibrary.load(tiny_library).get(1))])
     cached_demonstration_transitions(tiny_library, ARC, viewpoints=("side",), cache_dir=cache)
     assert len(list(cache.glob("*.npz"))) == 2
+
+
+def test_demo_viewpoints_all_shows_the_drawn_viewpoints_demonstrations_too(tmp_path, fast_side_demo, monkeypatch):
+    """`--demo-viewpoints all` (for a continuous-view run) replays every demonstration in the
+    library, recorded as ``demo_viewpoints: null``; the default shows side and top only."""
+    from tests.test_planners_cli import invoke
+
+    monkeypatch.setenv("LEGIBLE_DATA_DIR", str(tmp_path / "runtime"))
+    drawn = next(d for d in DemoLibrary.load(LIBRARY).all() if d.scenario.viewpoint.label not in ("side", "top"))
+    folder = tmp_path / "demos"
+    folder.mkdir()
+    entries = [("side.npz", fast_side_demo), ("drawn.npz", drawn)]
+    for name, demo in entries:
+        demo.save(folder / name)
+    write_index(folder, entries)
+    common = ("train", "sac", "--steps", "100", "--eval-every", "100", "--eval-episodes", "1", "--demos", str(folder))
+    result, output = invoke(*common, "--demo-viewpoints", "all", "--out", str(tmp_path / "all"))
+    assert result.exit_code == 0, output
+    assert "transitions from 2 of 2 demonstrations" in output
+    assert json.loads((tmp_path / "all" / "config.json").read_text())["demo_viewpoints"] is None
+    result, output = invoke(*common, "--out", str(tmp_path / "two"))
+    assert result.exit_code == 0, output
+    assert "transitions from 1 of 1 demonstrations" in output
+    assert json.loads((tmp_path / "two" / "config.json").read_text())["demo_viewpoints"] == ["side", "top"]
+    result, output = invoke(*common[:-2], "--demo-viewpoints", "all", "--out", str(tmp_path / "none"))
+    assert result.exit_code == 2 and "needs --demos" in output
