@@ -205,6 +205,9 @@ def train_sac_command(
     steps: int | None = typer.Option(None, help="environment steps in total (default train_sac's: 200,000)"),
     out: Path | None = typer.Option(None, "--out", "-o", help="output folder (default: data/<kind>/seedN, see --seed)"),
     resume: bool = typer.Option(False, help="continue from the checkpoint in the output folder"),
+    start_from: Path | None = typer.Option(
+        None, help="begin a new run in --out from this run folder's checkpoint and replay buffer (same env and "
+                   "demonstrations; the learning rate may differ, e.g. a lower one for a last stretch)"),
     learning_rate: float | None = typer.Option(None, help="Adam learning rate (default SACConfig's; Table I: 3e-3)"),
     gamma: float | None = typer.Option(None, help="discount factor (default SACConfig's; Table I: 0.95)"),
     torque_scale: float | None = typer.Option(None, help="fraction of the effort limits an action of 1 commands"),
@@ -286,7 +289,8 @@ def train_sac_command(
     except ValueError as err:
         raise typer.BadParameter(str(err)) from None
     try:
-        path = train_sac(seed=seed, out_dir=out, resume=resume, config=config, **_given(steps=steps))
+        path = train_sac(seed=seed, out_dir=out, resume=resume, config=config, start_from=start_from,
+                         **_given(steps=steps))
     except RunFolderError as err:  # the folder holds another env's run: nothing was written
         _fail(str(err))
     except DemoError as err:

@@ -28,10 +28,13 @@ from planners.sac_runs import (  # noqa: F401 (RUN_FOLDERS, RUN_CONFIG, ...: whe
     DEMOS_SUFFIX,
     RUN_CONFIG,
     RUN_FOLDERS,
+    START_FROM_KEYS,
     TRAINING_KEYS,
     RunFolderError,
     check_run_folder,
+    check_start_from,
     default_run_dir,
+    recorded_settings,
     run_env_config,
 )
 from robot.env import EnvConfig, LegibleReachEnv
@@ -220,14 +223,21 @@ def refill_replay_buffer(model, steps: int) -> None:
 
 
 def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = None, resume: bool = False,
-              config: SACConfig = SACConfig(), progress_bar: bool = True) -> Path:
+              config: SACConfig = SACConfig(), progress_bar: bool = True, start_from: str | Path | None = None) -> Path:
     """Train SAC for ``steps`` environment steps in total (a resumed run continues to that
     total). Writes ``policy.zip`` (final), ``checkpoint.zip``, ``curve.csv``, ``config.json`` and
     ``best_policy.zip`` with ``best.json`` (the best training-time evaluation, ``selection_key``)
     into ``out_dir`` (default ``default_run_dir``: data/sac-v1/seedN for Eq. 1 on v1, a
     ``-demos`` folder beside it with ``config.demonstrations``); returns the policy path.
     Raises ``RunFolderError`` (before anything is written) when ``out_dir`` holds a run trained on
-    another env."""
+    another env.
+
+    ``start_from`` (a run folder) begins a new run in ``out_dir`` from that run's checkpoint and
+    replay buffer, with ``config``'s learner settings: the same env and demonstrations, but, say,
+    a lower learning rate for the last stretch (``START_FROM_KEYS``). The step count goes on from
+    the checkpoint's, the learning curve starts with the source's rows up to it, and
+    ``config.json`` records where the run began (``started_from``); a ``resume`` of it later
+    goes on from its own checkpoint."""
     import json
 
     from stable_baselines3 import SAC
@@ -240,37 +250,31 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
         DemoLibrary.load(config.demonstrations)
     out_dir = Path(out_dir) if out_dir else default_run_dir(config.env, seed, demos=bool(config.demonstrations))
     check_run_folder(config.env, out_dir, resume, {key: getattr(config, key) for key in TRAINING_KEYS})
+    source = check_start_from(start_from, out_dir, resume, config) if start_from is not None else None
     out_dir.mkdir(parents=True, exist_ok=True)
     buffer_path = out_dir / REPLAY_BUFFER  # compact (planners.replay_store): shipped with the checkpoint
     curve_path = out_dir / "curve.csv"
     env = Monitor(LegibleReachEnv(config.env))
     env.reset(seed=seed)
-    checkpoint = out_dir / "checkpoint.zip"
     wall_offset = 0.0
-    if resume:
+    if resume or source is not None:
+        origin = out_dir if resume else source
+        assert origin is not None
+        checkpoint = origin / "checkpoint.zip"
         if not checkpoint.exists():
             raise FileNotFoundError(f"no checkpoint to resume at {checkpoint}; train without --resume first")
-        model = SAC.load(checkpoint, env=env, device="cpu", **_demo_buffer(config))
-        legacy = out_dir / LEGACY_REPLAY_BUFFER
-        if buffer_path.exists():
-            count = load_replay_buffer(model.replay_buffer, buffer_path)
-            print(f"[sac] {count} transitions back from {buffer_path}")
-        elif legacy.exists():  # SB3's pickle, written by runs before the compact buffer
-            model.load_replay_buffer(legacy)
-        else:
-            print(f"[sac] replay buffer {buffer_path} not found: refilling one with {config.resume_refill} "
-                  "steps of the policy's own actions before updates resume")
-            refill_replay_buffer(model, config.resume_refill)
-        if curve_path.exists():
-            rows = list(csv.DictReader(curve_path.open()))
-            rows = [r for r in rows if int(r["timesteps"]) <= model.num_timesteps]
-            wall_offset = float(rows[-1]["wall_minutes"]) if rows else 0.0
-            with curve_path.open("w", newline="") as f:
-                writer = csv.DictWriter(f, fieldnames=CURVE_COLUMNS)
-                writer.writeheader()
-                writer.writerows(rows)
+        if source is not None:
+            for stale in (out_dir / BEST_POLICY, out_dir / BEST_RECORD, buffer_path, curve_path):
+                stale.unlink(missing_ok=True)
+        # The learning rate is this run's (a started-from run may lower it): SB3 rebuilds its
+        # schedule from it on load and sets the optimisers' rate from the schedule every update.
+        model = SAC.load(checkpoint, env=env, device="cpu", **_demo_buffer(config),
+                         custom_objects={"learning_rate": config.learning_rate})
+        _restore_replay_buffer(model, origin, config)
+        wall_offset = _keep_curve_rows(origin / "curve.csv", curve_path, model.num_timesteps)
         remaining = max(0, steps - model.num_timesteps)
-        print(f"[sac] resuming seed {seed} at {model.num_timesteps} steps; {remaining} to go")
+        began = f"resuming seed {seed}" if resume else f"starting seed {seed} from {origin}"
+        print(f"[sac] {began} at {model.num_timesteps} steps; {remaining} to go")
         best = read_best(out_dir)
         if best is not None and int(best["timesteps"]) > model.num_timesteps:
             # Kept after the checkpoint the run goes on from: its rank is no longer this run's.
@@ -296,11 +300,17 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     from stable_baselines3.common.logger import configure as configure_logger
 
     # SB3 rewrites progress.csv from the top: a resumed run logs into a folder of its own.
-    log_dir = out_dir / "sb3_log" / (f"from-{model.num_timesteps}" if resume else "")
+    continuing = resume or source is not None
+    log_dir = out_dir / "sb3_log" / (f"from-{model.num_timesteps}" if continuing else "")
     model.set_logger(configure_logger(str(log_dir), ["csv"]))
-    (out_dir / RUN_CONFIG).write_text(json.dumps({"seed": seed, "steps": steps, **jsonable(asdict(config))}, indent=2))
+    record = {"seed": seed, "steps": steps, **jsonable(asdict(config))}
+    if source is not None:
+        record["started_from"] = {"folder": str(source), "timesteps": int(model.num_timesteps)}
+    elif resume and "started_from" in (earlier := recorded_settings(out_dir)):
+        record["started_from"] = earlier["started_from"]
+    (out_dir / RUN_CONFIG).write_text(json.dumps(record, indent=2))
     callback = _make_callback(config, out_dir, buffer_path, curve_path, time.time(), wall_offset)
-    model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=not resume,
+    model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=not continuing,
                 progress_bar=progress_bar)
     policy = out_dir / "policy.zip"
     model.save(out_dir / "policy.tmp.zip")
@@ -308,6 +318,33 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     save_checkpoint(model, out_dir, buffer_path)
     print(f"[sac] wrote {policy} and {curve_path}")
     return policy
+
+
+def _restore_replay_buffer(model, origin: Path, config: SACConfig) -> None:
+    """Put back the replay buffer saved beside ``origin``'s checkpoint, or refill one."""
+    buffer_path, legacy = origin / REPLAY_BUFFER, origin / LEGACY_REPLAY_BUFFER
+    if buffer_path.exists():
+        count = load_replay_buffer(model.replay_buffer, buffer_path)
+        print(f"[sac] {count} transitions back from {buffer_path}")
+    elif legacy.exists():  # SB3's pickle, written by runs before the compact buffer
+        model.load_replay_buffer(legacy)
+    else:
+        print(f"[sac] replay buffer {buffer_path} not found: refilling one with {config.resume_refill} "
+              "steps of the policy's own actions before updates resume")
+        refill_replay_buffer(model, config.resume_refill)
+
+
+def _keep_curve_rows(source: Path, curve_path: Path, timesteps: int) -> float:
+    """Write ``source``'s learning-curve rows up to ``timesteps`` to ``curve_path`` (the same
+    file on a resume); returns the wall-clock minutes they end at (0 without a curve)."""
+    if not source.exists():
+        return 0.0
+    rows = [r for r in csv.DictReader(source.open()) if int(r["timesteps"]) <= timesteps]
+    with curve_path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=CURVE_COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+    return float(rows[-1]["wall_minutes"]) if rows else 0.0
 
 
 def _demo_buffer(config: SACConfig) -> dict:

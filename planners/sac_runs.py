@@ -143,6 +143,9 @@ def _read_env(path: Path, keys: tuple[str, ...] | None = None) -> EnvConfig | No
 # resume that names others would go on with a mixture while config.json recorded only the new ones.
 TRAINING_KEYS = ("gamma", "learning_rate", "batch_size", "tau", "net_arch", "demonstrations", "demo_fraction",
                  "demo_viewpoints")
+# What a run started from another run's checkpoint (``train_sac(start_from=...)``) may change: the
+# rest shapes the networks, the value or the data the checkpoint learned from.
+START_FROM_KEYS = ("learning_rate",)
 
 
 def check_run_folder(env: EnvConfig, folder: str | Path, resume: bool, training: dict[str, Any] | None = None) -> None:
@@ -170,6 +173,24 @@ def check_run_folder(env: EnvConfig, folder: str | Path, resume: bool, training:
         raise RunFolderError(f"{folder} holds a run trained on another env or with other settings "
                              f"({', '.join(differing)} differ); {what} "
                              "with a different one. Give the same options as that run, or another --out for this one.")
+
+
+def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config: Any) -> Path:
+    """The run folder a new run starts from, checked before anything is written: it has a
+    checkpoint, and was trained on this env with the same demonstrations and the settings that
+    shape the networks and the value (all but ``START_FROM_KEYS``' learning rate); raises
+    ``RunFolderError`` saying what is wrong."""
+    source = Path(start_from)
+    if resume:
+        raise RunFolderError("--start-from begins a new run from another run's checkpoint; --resume continues the "
+                         "output folder's own: give one of them")
+    if source.resolve() == out_dir.resolve():
+        raise RunFolderError(f"--start-from {source} is the output folder itself; use --resume to continue it")
+    if not (source / "checkpoint.zip").exists():
+        raise RunFolderError(f"no checkpoint to start from at {source / 'checkpoint.zip'}")
+    kept = {key: getattr(config, key) for key in TRAINING_KEYS if key not in START_FROM_KEYS}
+    check_run_folder(config.env, source, True, kept)
+    return source
 
 
 def _same(a: Any, b: Any) -> bool:

@@ -1,0 +1,112 @@
+"""A SAC run started from another run's checkpoint (``train_sac(start_from=...)``, ``legible train
+sac --start-from``): the source's policy, critics and replay buffer carried over exactly, this
+run's learning rate used, the step count and the learning curve going on from the checkpoint, the
+source left as it was, and clear refusals where the two runs are not the same training."""
+
+import csv
+import hashlib
+import json
+from dataclasses import replace
+
+import pytest
+from stable_baselines3 import SAC
+from typer.testing import CliRunner
+
+from app.cli import app
+from planners.replay_store import load_replay_buffer
+from planners.sac import SACConfig, train_sac
+from planners.sac_runs import RunFolderError
+from robot.env import EnvConfig
+from robot.reward import RewardConfig
+
+TINY = SACConfig(learning_starts=50, eval_every=50, eval_episodes=2, checkpoint_every=100,
+                 batch_size=32, buffer_size=10_000, net_arch=(32, 32))
+LOWER = replace(TINY, learning_rate=3e-4)
+
+
+def _digests(folder):
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def source(tmp_path_factory):
+    """A finished 150-step run: its checkpoint (150 steps, with its buffer) is where the runs below start."""
+    out = tmp_path_factory.mktemp("start_from") / "seed0"
+    train_sac(seed=0, steps=150, out_dir=out, config=TINY, progress_bar=False)
+    return out
+
+
+def test_a_run_started_from_a_checkpoint_goes_on_from_it_with_its_own_learning_rate(source, tmp_path, capsys):
+    before = _digests(source)
+    out = tmp_path / "lower-lr" / "seed0"
+    train_sac(seed=0, steps=250, out_dir=out, config=LOWER, start_from=source, progress_bar=False)
+    printed = capsys.readouterr().out
+    assert f"starting seed 0 from {source} at 150 steps; 100 to go" in printed
+    assert f"150 transitions back from {source / 'replay_buffer.npz'}" in printed  # no refill
+
+    assert _digests(source) == before  # the source run is read, never written
+    model = SAC.load(out / "checkpoint.zip", device="cpu")
+    assert model.num_timesteps == 250
+    assert model.learning_rate == pytest.approx(3e-4)
+    assert model.actor.optimizer.param_groups[0]["lr"] == pytest.approx(3e-4)
+    assert model.critic.optimizer.param_groups[0]["lr"] == pytest.approx(3e-4)
+    load_replay_buffer(model.replay_buffer, out / "replay_buffer.npz")
+    assert model.replay_buffer.size() == 250  # the source's 150 and this run's 100: none lost or doubled
+
+    source_rows = list(csv.DictReader((source / "curve.csv").open()))
+    rows = list(csv.DictReader((out / "curve.csv").open()))
+    assert [int(r["timesteps"]) for r in rows] == [50, 100, 150, 200, 250]
+    assert rows[:3] == source_rows  # the source's curve up to its checkpoint, then this run's own
+    assert float(rows[3]["wall_minutes"]) >= float(rows[2]["wall_minutes"])
+    record = json.loads((out / "config.json").read_text())
+    assert record["learning_rate"] == pytest.approx(3e-4)
+    assert record["started_from"] == {"folder": str(source), "timesteps": 150}
+
+    # It is a run of its own now: a resume continues its checkpoint and keeps the record.
+    train_sac(seed=0, steps=300, out_dir=out, resume=True, config=LOWER, progress_bar=False)
+    assert SAC.load(out / "checkpoint.zip", device="cpu").num_timesteps == 300
+    assert json.loads((out / "config.json").read_text())["started_from"] == {"folder": str(source), "timesteps": 150}
+
+
+def test_the_started_run_begins_with_the_sources_networks(source, tmp_path):
+    """Zero further steps: the checkpoint written is the source's policy and critics."""
+    import torch
+
+    out = tmp_path / "copy" / "seed0"
+    train_sac(seed=0, steps=150, out_dir=out, config=LOWER, start_from=source, progress_bar=False)
+    theirs = SAC.load(source / "checkpoint.zip", device="cpu").policy.state_dict()
+    ours = SAC.load(out / "checkpoint.zip", device="cpu").policy.state_dict()
+    assert theirs.keys() == ours.keys()
+    assert all(torch.equal(theirs[k], ours[k]) for k in theirs)
+
+
+@pytest.mark.parametrize("change, differs", [
+    ({"gamma": 0.99}, "gamma"),
+    ({"net_arch": (64, 64)}, "net_arch"),
+    ({"env": EnvConfig(reward=RewardConfig(legibility_progress_weight=300, legibility_progress_rule="arc"))},
+     "reward.legibility_progress_weight"),
+])
+def test_a_start_from_another_training_is_refused_before_anything_is_written(source, tmp_path, change, differs):
+    out = tmp_path / "other" / "seed0"
+    with pytest.raises(RunFolderError, match=differs):
+        train_sac(seed=0, steps=200, out_dir=out, config=replace(LOWER, **change), start_from=source,
+                  progress_bar=False)
+    assert not out.exists()
+
+
+def test_start_from_refuses_a_folder_without_checkpoint_itself_and_resume(source, tmp_path):
+    with pytest.raises(RunFolderError, match="no checkpoint to start from"):
+        train_sac(seed=0, steps=200, out_dir=tmp_path / "a", config=LOWER, start_from=tmp_path / "empty",
+                  progress_bar=False)
+    with pytest.raises(RunFolderError, match="is the output folder itself"):
+        train_sac(seed=0, steps=200, out_dir=source, config=TINY, start_from=source, progress_bar=False)
+    with pytest.raises(RunFolderError, match="give one of them"):
+        train_sac(seed=0, steps=200, out_dir=tmp_path / "b", resume=True, config=LOWER, start_from=source,
+                  progress_bar=False)
+
+
+def test_the_cli_explains_a_refused_start_from(tmp_path):
+    result = CliRunner().invoke(app, ["train", "sac", "--start-from", str(tmp_path / "nothing"),
+                                      "--out", str(tmp_path / "run"), "--steps", "100"])
+    assert result.exit_code != 0
+    assert "no checkpoint to start from" in " ".join(result.output.split())
