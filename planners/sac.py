@@ -22,7 +22,14 @@ from pathlib import Path
 
 import numpy as np
 
-from planners.replay_store import load_replay_buffer, save_replay_buffer
+from planners.sac_checkpoint import (  # noqa: F401 (refill_replay_buffer: where callers have found it)
+    LEGACY_REPLAY_BUFFER,
+    REPLAY_BUFFER,
+    keep_curve_rows,
+    refill_replay_buffer,
+    restore_replay_buffer,
+    save_checkpoint,
+)
 from planners.sac_runs import (  # noqa: F401 (RUN_FOLDERS, RUN_CONFIG, ...: where callers have found them)
     DATA,
     DEMOS_SUFFIX,
@@ -50,8 +57,6 @@ CURVE_COLUMNS = ["timesteps", "wall_minutes", "mean_return", "success_rate", "su
 EVAL_SEED_BASE = 1_000_000  # evaluation scenarios never coincide with training resets
 BEST_POLICY = "best_policy.zip"  # the policy at the run's best training-time evaluation
 BEST_RECORD = "best.json"  # which evaluation that was, and its figures
-REPLAY_BUFFER = "replay_buffer.npz"  # the transitions so far, small enough to commit (planners.replay_store)
-LEGACY_REPLAY_BUFFER = "replay_buffer.pkl"  # SB3's pickle of the whole 1M-row buffer (330 MB), git-ignored
 
 
 @dataclass(frozen=True)
@@ -200,28 +205,6 @@ def _make_callback(config: SACConfig, out_dir: Path, buffer_path: Path, curve_pa
     return EvalAndCheckpoint()
 
 
-def save_checkpoint(model, out_dir: Path, buffer_path: Path) -> None:
-    tmp = out_dir / "checkpoint.tmp.zip"
-    model.save(tmp)
-    tmp.replace(out_dir / "checkpoint.zip")
-    save_replay_buffer(model.replay_buffer, buffer_path)
-
-
-def refill_replay_buffer(model, steps: int) -> None:
-    """Fill ``model``'s (empty) replay buffer with ``steps`` transitions of its own stochastic
-    policy, as training would collect them, and count them as training steps. Updating a trained
-    policy from an empty buffer overfits its critics to a handful of transitions, and a new run's
-    random-action warm-up fills the buffer with motions far from the policy's: either way success
-    fell from 95-100% to 50-65% within 5K steps of a resume (seed 0 of sac-v1 and sac-legible)."""
-    model._last_obs = model.env.reset()
-    for _ in range(steps):
-        action, _ = model.predict(model._last_obs, deterministic=False)
-        buffer_action = model.policy.scale_action(action)
-        new_obs, rewards, dones, infos = model.env.step(action)
-        model._store_transition(model.replay_buffer, buffer_action, new_obs, rewards, dones, infos)
-    model.num_timesteps += steps
-
-
 def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = None, resume: bool = False,
               config: SACConfig = SACConfig(), progress_bar: bool = True, start_from: str | Path | None = None) -> Path:
     """Train SAC for ``steps`` environment steps in total (a resumed run continues to that
@@ -270,8 +253,8 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
         # schedule from it on load and sets the optimisers' rate from the schedule every update.
         model = SAC.load(checkpoint, env=env, device="cpu", **_demo_buffer(config),
                          custom_objects={"learning_rate": config.learning_rate})
-        _restore_replay_buffer(model, origin, config)
-        wall_offset = _keep_curve_rows(origin / "curve.csv", curve_path, model.num_timesteps)
+        restore_replay_buffer(model, origin, config.resume_refill)
+        wall_offset = keep_curve_rows(origin / "curve.csv", curve_path, model.num_timesteps, CURVE_COLUMNS)
         remaining = max(0, steps - model.num_timesteps)
         began = f"resuming seed {seed}" if resume else f"starting seed {seed} from {origin}"
         print(f"[sac] {began} at {model.num_timesteps} steps; {remaining} to go")
@@ -318,33 +301,6 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     save_checkpoint(model, out_dir, buffer_path)
     print(f"[sac] wrote {policy} and {curve_path}")
     return policy
-
-
-def _restore_replay_buffer(model, origin: Path, config: SACConfig) -> None:
-    """Put back the replay buffer saved beside ``origin``'s checkpoint, or refill one."""
-    buffer_path, legacy = origin / REPLAY_BUFFER, origin / LEGACY_REPLAY_BUFFER
-    if buffer_path.exists():
-        count = load_replay_buffer(model.replay_buffer, buffer_path)
-        print(f"[sac] {count} transitions back from {buffer_path}")
-    elif legacy.exists():  # SB3's pickle, written by runs before the compact buffer
-        model.load_replay_buffer(legacy)
-    else:
-        print(f"[sac] replay buffer {buffer_path} not found: refilling one with {config.resume_refill} "
-              "steps of the policy's own actions before updates resume")
-        refill_replay_buffer(model, config.resume_refill)
-
-
-def _keep_curve_rows(source: Path, curve_path: Path, timesteps: int) -> float:
-    """Write ``source``'s learning-curve rows up to ``timesteps`` to ``curve_path`` (the same
-    file on a resume); returns the wall-clock minutes they end at (0 without a curve)."""
-    if not source.exists():
-        return 0.0
-    rows = [r for r in csv.DictReader(source.open()) if int(r["timesteps"]) <= timesteps]
-    with curve_path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=CURVE_COLUMNS)
-        writer.writeheader()
-        writer.writerows(rows)
-    return float(rows[-1]["wall_minutes"]) if rows else 0.0
 
 
 def _demo_buffer(config: SACConfig) -> dict:

@@ -112,7 +112,8 @@ def test_the_refill_is_the_trained_policys_own_motion(tmp_path):
 
     from stable_baselines3 import SAC
 
-    from planners.sac import DEFAULT_POLICY, refill_replay_buffer
+    from planners.sac import DEFAULT_POLICY
+    from planners.sac_checkpoint import refill_replay_buffer
 
     shutil.copy(DEFAULT_POLICY.parent / "checkpoint.zip", tmp_path / "checkpoint.zip")
     model = SAC.load(tmp_path / "checkpoint.zip", env=LegibleReachEnv(policy_env_config(DEFAULT_POLICY)),
