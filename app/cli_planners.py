@@ -304,7 +304,7 @@ def train_curves_command(
 ) -> None:
     """Plot the SAC learning curves of all seeds (paper Fig. 5: mean +- SD of return and success)."""
     from planners.curves import DEFAULT_CURVES_ROOT, load_curves, plot_learning_curves, steps_to_target
-    from planners.sac import BEST_POLICY, read_best
+    from planners.sac import BEST, BEST_LEGIBLE, read_best
 
     root = root or DEFAULT_CURVES_ROOT
     try:
@@ -317,12 +317,17 @@ def train_curves_command(
         status = (f"success >= 95% from {reached[0]:,} steps on ({reached[1]:.0f} min)" if reached
                   else "success not yet >= 95% to the end")
         console.print(f"{seed}: {int(last['timesteps']):,} steps in {last['wall_minutes']:.0f} min; {status}")
-        best = read_best(root / seed)
-        if best is not None:
+        for selection, what in ((BEST, "best evaluation"), (BEST_LEGIBLE, "most legible evaluation at >= 95%")):
+            best = read_best(root / seed, selection)
+            if best is None:
+                continue
             views = ", ".join(f"{view} {best[f'success_rate_{view}']:.0%}" for view in ("side", "top")
                               if not math.isnan(best[f"success_rate_{view}"]))
-            console.print(f"  best evaluation: {int(best['timesteps']):,} steps, success {best['success_rate']:.0%}"
-                          f"{f' ({views})' if views else ''}, return {best['mean_return']:.1f}: {seed}/{BEST_POLICY}")
+            legibility = best.get("legibility_to_goal_equal", math.nan)
+            console.print(f"  {what}: {int(best['timesteps']):,} steps, success {best['success_rate']:.0%}"
+                          f"{f' ({views})' if views else ''}, return {best['mean_return']:.1f}"
+                          f"{'' if math.isnan(legibility) else f', legibility to goal {legibility:.3f}'}: "
+                          f"{seed}/{selection.policy}")
     console.print(f"[green]wrote[/] {png} and {png.with_suffix('.csv')}")
 
 

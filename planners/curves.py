@@ -4,6 +4,7 @@ against environment steps), from the ``curve.csv`` each SAC run writes."""
 from __future__ import annotations
 
 import csv
+import math
 import textwrap
 from pathlib import Path
 
@@ -18,7 +19,9 @@ DEFAULT_CURVES_ROOT = DATA / "sac-v1"  # the shipped runs of the paper's `sac`: 
 def load_curves(root: Path = DEFAULT_CURVES_ROOT) -> dict[str, list[dict[str, float]]]:
     curves = {}
     for path in sorted(root.glob("seed*/curve.csv")):
-        rows = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(path.open())]
+        # A column a run's older rows lack (its evaluations before the column existed) reads NaN.
+        rows = [{k: float(v) if v not in ("", None) else math.nan for k, v in row.items()}
+                for row in csv.DictReader(path.open())]
         if rows:
             curves[path.parent.name] = rows
     return curves

@@ -4,8 +4,10 @@
 ``eval_every`` steps (success within 2 cm and within 10 cm, return, per viewpoint) into a
 learning-curve CSV, checkpoints the model and its replay buffer (``planners.replay_store``:
 compact, committed with the checkpoint) so that an interrupted run resumes where it stopped,
-and keeps the policy of its best evaluation (``best_policy.zip``, ``best.json``: model selection
-on the training-time scenes, which the held-out scenes of ``legible evaluate`` never meet).
+and keeps the policies of its best evaluations (``planners.sac_selection``: ``best_policy.zip``
+by success then return, ``best_legible_policy.zip`` by legibility to goal among the evaluations
+that reach 95%; model selection on the training-time scenes, which the held-out scenes of
+``legible evaluate`` never meet).
 
 RL-Mix is the same policy told the other viewpoint (side <-> top) while the motion is judged,
 and filmed, from the true one. The planners of the runs beyond the paper (other rewards,
@@ -44,6 +46,17 @@ from planners.sac_runs import (  # noqa: F401 (RUN_FOLDERS, RUN_CONFIG, ...: whe
     recorded_settings,
     run_env_config,
 )
+from planners.sac_selection import (  # noqa: F401 (EVAL_SEED_BASE, selection_key: where callers have found them)
+    BEST,
+    BEST_LEGIBLE,
+    EVAL_SEED_BASE,
+    SELECTIONS,
+    evaluate_policy_success,
+    keep_if_best,
+    read_best,
+    selection_files,
+    selection_key,
+)
 from robot.env import EnvConfig, LegibleReachEnv
 from robot.files import jsonable
 from robot.rollout import rollout
@@ -52,11 +65,12 @@ from robot.trajectory import Trajectory
 from robot.viewpoint import Viewpoint, has_opposite, opposite
 
 DEFAULT_POLICY = DATA / RUN_FOLDERS["v1"] / "seed0" / "policy.zip"
+BEST_POLICY, BEST_RECORD = BEST.policy, BEST.record  # the best evaluation's policy and its figures
+BEST_LEGIBLE_POLICY, BEST_LEGIBLE_RECORD = BEST_LEGIBLE.policy, BEST_LEGIBLE.record
 CURVE_COLUMNS = ["timesteps", "wall_minutes", "mean_return", "success_rate", "success_rate_10cm",
-                 "median_final_distance", "success_rate_side", "success_rate_top"]
-EVAL_SEED_BASE = 1_000_000  # evaluation scenarios never coincide with training resets
-BEST_POLICY = "best_policy.zip"  # the policy at the run's best training-time evaluation
-BEST_RECORD = "best.json"  # which evaluation that was, and its figures
+                 "median_final_distance", "success_rate_side", "success_rate_top",
+                 # since session 15 (an older run's rows have none: '' in its curve.csv)
+                 "legibility_to_goal_equal", "legibility_to_goal_equal_side", "legibility_to_goal_equal_top"]
 
 
 @dataclass(frozen=True)
@@ -103,84 +117,18 @@ def _configure_torch(threads: int) -> None:
     torch.set_num_threads(threads)
 
 
-def evaluate_policy_success(model, env: LegibleReachEnv, episodes: int, seed_base: int = EVAL_SEED_BASE) -> dict[str, float]:
-    """Deterministic rollouts on fixed scenarios: return, success at 2 cm and 10 cm (ever
-    reached during the episode), median final distance, success per viewpoint."""
-    returns, success, success10, final = [], [], [], []
-    by_view: dict[str, list[bool]] = {"side": [], "top": []}
-    for i in range(episodes):
-        obs, info = env.reset(seed=seed_base + i)
-        total, reached, reached10 = 0.0, False, False
-        for _ in range(env.config.max_steps):
-            action, _ = model.predict(obs, deterministic=True)
-            obs, reward, terminated, truncated, info = env.step(action)
-            total += reward
-            reached |= info["is_success"]
-            reached10 |= info["is_success_10cm"]
-            if terminated or truncated:
-                break
-        returns.append(total)
-        success.append(reached)
-        success10.append(reached10)
-        final.append(info["d_goal"])
-        assert env.scenario is not None  # set by reset()
-        by_view.setdefault(env.scenario.viewpoint.name, []).append(reached)
-    return {
-        "mean_return": float(np.mean(returns)),
-        "success_rate": float(np.mean(success)),
-        "success_rate_10cm": float(np.mean(success10)),
-        "median_final_distance": float(np.median(final)),
-        "success_rate_side": float(np.mean(by_view["side"])) if by_view["side"] else float("nan"),
-        "success_rate_top": float(np.mean(by_view["top"])) if by_view["top"] else float("nan"),
-    }
-
-
-def selection_key(stats: dict[str, float]) -> tuple[float, float]:
-    """How training-time evaluations rank for ``best_policy.zip``: success within 2 cm first (the
-    figure the runs fall short on when a seed oscillates late), then the return (Eq. 1 plus the
-    run's own terms, so a legibility reward ranks legibility among policies that reach)."""
-    return (stats["success_rate"], stats["mean_return"])
-
-
-def read_best(out_dir: Path) -> dict | None:
-    """The run's best evaluation so far (``best.json``), or None when it has none."""
-    import json
-
-    path = out_dir / BEST_RECORD
-    if not path.exists() or not (out_dir / BEST_POLICY).exists():
-        return None
-    try:
-        return dict(json.loads(path.read_text()))
-    except ValueError as err:
-        raise RunFolderError(f"{path} is not valid JSON ({err}); delete it and {BEST_POLICY} to start the "
-                             "selection afresh") from err
-
-
-def _keep_if_best(model, out_dir: Path, row: dict, best: dict | None) -> dict | None:
-    """Save ``model`` as the run's best policy when evaluation ``row`` outranks ``best`` (an
-    equal rank keeps the earlier one); returns the best row after it."""
-    import json
-
-    if best is not None and selection_key(row) <= selection_key(best):
-        return best
-    model.save(out_dir / "best_policy.tmp.zip")
-    (out_dir / "best_policy.tmp.zip").replace(out_dir / BEST_POLICY)
-    (out_dir / BEST_RECORD).write_text(json.dumps(row, indent=2))
-    return row
-
-
 def _make_callback(config: SACConfig, out_dir: Path, buffer_path: Path, curve_path: Path, started_at: float,
                    wall_offset: float):
     from stable_baselines3.common.callbacks import BaseCallback
 
     class EvalAndCheckpoint(BaseCallback):
-        """Learning curve rows every ``eval_every`` steps, the best of them kept as
-        ``best_policy.zip``; checkpoint every ``checkpoint_every``."""
+        """Learning curve rows every ``eval_every`` steps, the best of them kept by each of
+        ``SELECTIONS``; checkpoint every ``checkpoint_every``."""
 
         def __init__(self):
             super().__init__()
             self.eval_env = LegibleReachEnv(config.env)
-            self.best = read_best(out_dir)
+            self.kept = {selection: read_best(out_dir, selection) for selection in SELECTIONS}
 
         def _on_step(self) -> bool:
             t = self.num_timesteps
@@ -194,10 +142,12 @@ def _make_callback(config: SACConfig, out_dir: Path, buffer_path: Path, curve_pa
                     if new:
                         writer.writeheader()
                     writer.writerow(row)
-                self.best = _keep_if_best(self.model, out_dir, row, self.best)
+                for selection, kept in self.kept.items():
+                    self.kept[selection] = keep_if_best(self.model, out_dir, row, kept, selection)
                 print(f"[sac] {t:>7} steps  {minutes:6.1f} min  return {stats['mean_return']:8.1f}  "
                       f"success {stats['success_rate']:.2f} (10 cm {stats['success_rate_10cm']:.2f})  "
-                      f"median final {100 * stats['median_final_distance']:.1f} cm", flush=True)
+                      f"median final {100 * stats['median_final_distance']:.1f} cm  "
+                      f"legibility to goal {stats['legibility_to_goal_equal']:.3f}", flush=True)
             if t % config.checkpoint_every == 0:
                 save_checkpoint(self.model, out_dir, buffer_path)
             return True
@@ -209,7 +159,8 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
               config: SACConfig = SACConfig(), progress_bar: bool = True, start_from: str | Path | None = None) -> Path:
     """Train SAC for ``steps`` environment steps in total (a resumed run continues to that
     total). Writes ``policy.zip`` (final), ``checkpoint.zip``, ``curve.csv``, ``config.json`` and
-    ``best_policy.zip`` with ``best.json`` (the best training-time evaluation, ``selection_key``)
+    the policies of the best training-time evaluations with their records (``best_policy.zip`` and
+    ``best.json``, ``best_legible_policy.zip`` and ``best_legible.json``: ``planners.sac_selection``)
     into ``out_dir`` (default ``default_run_dir``: data/sac-v1/seedN for Eq. 1 on v1, a
     ``-demos`` folder beside it with ``config.demonstrations``); returns the policy path.
     Raises ``RunFolderError`` (before anything is written) when ``out_dir`` holds a run trained on
@@ -247,7 +198,7 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
         if not checkpoint.exists():
             raise FileNotFoundError(f"no checkpoint to resume at {checkpoint}; train without --resume first")
         if source is not None:
-            for stale in (out_dir / BEST_POLICY, out_dir / BEST_RECORD, buffer_path, curve_path):
+            for stale in (*(out_dir / name for name in selection_files()), buffer_path, curve_path):
                 stale.unlink(missing_ok=True)
         # The learning rate is this run's (a started-from run may lower it): SB3 rebuilds its
         # schedule from it on load and sets the optimisers' rate from the schedule every update.
@@ -258,13 +209,14 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
         remaining = max(0, steps - model.num_timesteps)
         began = f"resuming seed {seed}" if resume else f"starting seed {seed} from {origin}"
         print(f"[sac] {began} at {model.num_timesteps} steps; {remaining} to go")
-        best = read_best(out_dir)
-        if best is not None and int(best["timesteps"]) > model.num_timesteps:
-            # Kept after the checkpoint the run goes on from: its rank is no longer this run's.
-            for name in (BEST_POLICY, BEST_RECORD):
-                (out_dir / name).unlink()
+        for selection in SELECTIONS:
+            best = read_best(out_dir, selection)
+            if best is not None and int(best["timesteps"]) > model.num_timesteps:
+                # Kept after the checkpoint the run goes on from: its rank is no longer this run's.
+                for name in (selection.policy, selection.record):
+                    (out_dir / name).unlink()
     else:
-        for stale in (curve_path, out_dir / BEST_POLICY, out_dir / BEST_RECORD):
+        for stale in (curve_path, *(out_dir / name for name in selection_files())):
             stale.unlink(missing_ok=True)
         model = SAC(
             "MlpPolicy", env, buffer_size=config.buffer_size, batch_size=config.batch_size, gamma=config.gamma,
