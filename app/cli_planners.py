@@ -291,7 +291,9 @@ def train_sac_command(
     try:
         path = train_sac(seed=seed, out_dir=out, resume=resume, config=config, start_from=start_from,
                          **_given(steps=steps))
-    except RunFolderError as err:  # the folder holds another env's run: nothing was written
+    except RunFolderError as err:  # the folder holds another env's run, or no usable checkpoint: nothing was written
+        _fail(str(err))
+    except FileNotFoundError as err:  # --resume without a checkpoint
         _fail(str(err))
     except DemoError as err:
         _fail(str(err))

@@ -182,6 +182,9 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
         from planners.demos import DemoLibrary
 
         DemoLibrary.load(config.demonstrations)
+    if start_from is not None and out_dir is None:
+        raise RunFolderError("--start-from needs --out: a folder of the new run's own (the default folder may "
+                             "hold another run of this kind)")
     out_dir = Path(out_dir) if out_dir else default_run_dir(config.env, seed, demos=bool(config.demonstrations))
     check_run_folder(config.env, out_dir, resume, {key: getattr(config, key) for key in TRAINING_KEYS})
     source = check_start_from(start_from, out_dir, resume, config) if start_from is not None else None
@@ -197,21 +200,29 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
         checkpoint = origin / "checkpoint.zip"
         if not checkpoint.exists():
             raise FileNotFoundError(f"no checkpoint to resume at {checkpoint}; train without --resume first")
-        if source is not None:
-            for stale in (*(out_dir / name for name in selection_files()), buffer_path, curve_path):
-                stale.unlink(missing_ok=True)
         # The learning rate is this run's (a started-from run may lower it): SB3 rebuilds its
         # schedule from it on load and sets the optimisers' rate from the schedule every update.
-        model = SAC.load(checkpoint, env=env, device="cpu", **_demo_buffer(config),
-                         custom_objects={"learning_rate": config.learning_rate})
+        try:
+            model = SAC.load(checkpoint, env=env, device="cpu", **_demo_buffer(config),
+                             custom_objects={"learning_rate": config.learning_rate})
+        except Exception as err:  # a truncated or foreign zip: nothing in out_dir has been touched
+            raise RunFolderError(f"cannot load {checkpoint} ({type(err).__name__}: {err})") from err
+        at_checkpoint = int(model.num_timesteps)  # a refill below counts its steps on top
+        if source is not None:  # out_dir's own files belong to whatever ran there before
+            for stale in (*(out_dir / name for name in (*selection_files(), "checkpoint.zip", "policy.zip",
+                                                          LEGACY_REPLAY_BUFFER)), buffer_path, curve_path):
+                stale.unlink(missing_ok=True)
         restore_replay_buffer(model, origin, config.resume_refill)
-        wall_offset = keep_curve_rows(origin / "curve.csv", curve_path, model.num_timesteps, CURVE_COLUMNS)
+        wall_offset = keep_curve_rows(origin / "curve.csv", curve_path, at_checkpoint, CURVE_COLUMNS)
         remaining = max(0, steps - model.num_timesteps)
         began = f"resuming seed {seed}" if resume else f"starting seed {seed} from {origin}"
-        print(f"[sac] {began} at {model.num_timesteps} steps; {remaining} to go")
+        print(f"[sac] {began} at {at_checkpoint} steps; {remaining} to go"
+              + (f" after {model.num_timesteps - at_checkpoint} refilled" if model.num_timesteps > at_checkpoint else ""))
+        if source is not None:  # the new folder resumes on its own from here on
+            save_checkpoint(model, out_dir, buffer_path)
         for selection in SELECTIONS:
             best = read_best(out_dir, selection)
-            if best is not None and int(best["timesteps"]) > model.num_timesteps:
+            if best is not None and int(best["timesteps"]) > at_checkpoint:
                 # Kept after the checkpoint the run goes on from: its rank is no longer this run's.
                 for name in (selection.policy, selection.record):
                     (out_dir / name).unlink()
@@ -240,7 +251,7 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     model.set_logger(configure_logger(str(log_dir), ["csv"]))
     record = {"seed": seed, "steps": steps, **jsonable(asdict(config))}
     if source is not None:
-        record["started_from"] = {"folder": str(source), "timesteps": int(model.num_timesteps)}
+        record["started_from"] = {"folder": str(source), "timesteps": at_checkpoint}
     elif resume and "started_from" in (earlier := recorded_settings(out_dir)):
         record["started_from"] = earlier["started_from"]
     (out_dir / RUN_CONFIG).write_text(json.dumps(record, indent=2))

@@ -153,10 +153,21 @@ def check_run_folder(env: EnvConfig, folder: str | Path, resume: bool, training:
     ``folder`` that learned on another env (say, another weight of the same reward term), or,
     given ``training`` (``TRAINING_KEYS`` of the new run's ``SACConfig``), with other learner
     settings or demonstrations (a run recorded before demonstrations existed had none)."""
+    differing = run_differences(env, folder, training)
+    if differing:
+        what = "resuming it would go on" if resume else "starting here would overwrite it"
+        raise RunFolderError(f"{folder} holds a run trained on another env or with other settings "
+                             f"({', '.join(differing)} differ); {what} "
+                             "with a different one. Give the same options as that run, or another --out for this one.")
+
+
+def run_differences(env: EnvConfig, folder: str | Path, training: dict[str, Any] | None = None) -> list[str]:
+    """What differs between the run recorded in ``folder`` and a training on ``env`` with
+    ``training``'s settings ([] where the folder records no run)."""
     folder = Path(folder)
     recorded = recorded_env(folder)
     if recorded is None:
-        return
+        return []
     differing = differing_fields(recorded, env)
     if training:
         settings = recorded_settings(folder)
@@ -168,11 +179,7 @@ def check_run_folder(env: EnvConfig, folder: str | Path, resume: bool, training:
                 before = tuples_from_json(before)
             if not _same(before, wanted):
                 differing.append(key)
-    if differing:
-        what = "resuming it would go on" if resume else "starting here would overwrite it"
-        raise RunFolderError(f"{folder} holds a run trained on another env or with other settings "
-                             f"({', '.join(differing)} differ); {what} "
-                             "with a different one. Give the same options as that run, or another --out for this one.")
+    return differing
 
 
 def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config: Any) -> Path:
@@ -188,8 +195,15 @@ def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config
         raise RunFolderError(f"--start-from {source} is the output folder itself; use --resume to continue it")
     if not (source / "checkpoint.zip").exists():
         raise RunFolderError(f"no checkpoint to start from at {source / 'checkpoint.zip'}")
+    if recorded_env(source) is None:
+        raise RunFolderError(f"{source} has no readable {RUN_CONFIG}: which env and settings its checkpoint learned "
+                             "with cannot be checked, so a run cannot start from it")
     kept = {key: getattr(config, key) for key in TRAINING_KEYS if key not in START_FROM_KEYS}
-    check_run_folder(config.env, source, True, kept)
+    differing = run_differences(config.env, source, kept)
+    if differing:
+        raise RunFolderError(f"{source} was trained on another env or with other settings ({', '.join(differing)} "
+                             f"differ); a run started from it keeps all but {', '.join(START_FROM_KEYS)}: give "
+                             "that run's options")
     return source
 
 

@@ -124,10 +124,11 @@ def read_best(out_dir: Path, selection: Selection = BEST) -> dict | None:
     if not path.exists() or not (out_dir / selection.policy).exists():
         return None
     try:
-        return dict(json.loads(path.read_text()))
+        record = dict(json.loads(path.read_text()))
     except ValueError as err:
         raise RunFolderError(f"{path} is not valid JSON ({err}); delete it and {selection.policy} to start the "
                              "selection afresh") from err
+    return {key: math.nan if value is None else value for key, value in record.items()}  # null: no figure
 
 
 def keep_if_best(model, out_dir: Path, row: dict, best: dict | None, selection: Selection = BEST) -> dict | None:
@@ -144,7 +145,9 @@ def keep_if_best(model, out_dir: Path, row: dict, best: dict | None, selection: 
     tmp = out_dir / selection.policy.replace(".zip", ".tmp.zip")
     model.save(tmp)
     tmp.replace(out_dir / selection.policy)
-    (out_dir / selection.record).write_text(json.dumps(row, indent=2))
+    # NaN (no legibility figure: no episode arrived) as null, so that the record is strict JSON.
+    plain = {key: None if isinstance(value, float) and math.isnan(value) else value for key, value in row.items()}
+    (out_dir / selection.record).write_text(json.dumps(plain, indent=2, allow_nan=False))
     return row
 
 

@@ -33,28 +33,59 @@ def shipped():
 
 
 def _episode_loop(model, env, episodes):
-    """The training-time evaluation as it was measured up to session 14 (success and return)."""
-    returns, success = [], []
+    """The training-time evaluation as it was measured up to session 14."""
+    returns, success, success10, final = [], [], [], []
     for i in range(episodes):
         obs, info = env.reset(seed=EVAL_SEED_BASE + i)
-        total, reached = 0.0, False
+        total, reached, reached10 = 0.0, False, False
         for _ in range(env.config.max_steps):
             obs, reward, terminated, truncated, info = env.step(model.predict(obs, deterministic=True)[0])
             total += reward
             reached |= info["is_success"]
+            reached10 |= info["is_success_10cm"]
             if terminated or truncated:
                 break
         returns.append(total)
         success.append(reached)
-    return float(np.mean(returns)), float(np.mean(success))
+        success10.append(reached10)
+        final.append(info["d_goal"])
+    return {"mean_return": float(np.mean(returns)), "success_rate": float(np.mean(success)),
+            "success_rate_10cm": float(np.mean(success10)), "median_final_distance": float(np.median(final))}
 
 
-def test_the_curves_success_and_return_are_measured_as_before(shipped):
+class _Hover:
+    """The shipped policy until its first arrival within 2 cm, then a push away from the goal:
+    success counts the episode (it arrived once) though it ends 10+ cm off."""
+
+    def __init__(self, model, env):
+        self.model, self.env, self.arrived = model, env, False
+
+    def predict(self, obs, deterministic=True):
+        if np.linalg.norm(obs[25:28]) <= 0.02:
+            self.arrived = True
+        if self.arrived:
+            return np.full(6, 0.6, dtype=np.float32), None
+        return self.model.predict(obs, deterministic=deterministic)
+
+
+def test_the_curves_figures_are_measured_as_before(shipped):
     model, env = shipped
     stats = evaluate_policy_success(model, env, episodes=4)
-    mean_return, success = _episode_loop(model, env, 4)
-    assert stats["mean_return"] == pytest.approx(mean_return, abs=1e-9)
-    assert stats["success_rate"] == success == 1.0
+    before = _episode_loop(model, env, 4)
+    for key, value in before.items():
+        assert stats[key] == pytest.approx(value, abs=1e-9), key
+    assert stats["success_rate"] == 1.0
+
+
+def test_success_is_arriving_once_and_the_final_distance_is_the_last_one(shipped):
+    model, env = shipped
+    hover = _Hover(model, env)
+    stats = evaluate_policy_success(hover, env, episodes=1)
+    hover.arrived = False
+    before = _episode_loop(hover, env, 1)
+    assert stats["success_rate"] == before["success_rate"] == 1.0
+    assert stats["median_final_distance"] == pytest.approx(before["median_final_distance"], abs=1e-9)
+    assert stats["median_final_distance"] > 0.05
 
 
 def test_the_legibility_column_is_what_legible_evaluate_reports_for_those_scenes(shipped):
@@ -113,9 +144,26 @@ def test_the_most_legible_policy_is_chosen_only_among_precise_enough_evaluations
     assert legible_selection_key(rows[0]) is None and legible_selection_key(rows[4]) is None
 
 
+def test_a_run_started_from_a_precise_policy_keeps_it_as_its_most_legible(tmp_path):
+    """The callback writes ``best_legible_policy.zip``: a run started from the shipped `sac`
+    policy at a learning rate too small to change it reaches 95% at once."""
+    from dataclasses import replace
+
+    config = replace(SACConfig(), eval_every=50, eval_episodes=2, checkpoint_every=100_000, resume_refill=50,
+                     learning_rate=1e-9)
+    out = tmp_path / "seed0"
+    train_sac(seed=0, steps=200_100, out_dir=out, config=config, start_from=DEFAULT_POLICY.parent, progress_bar=False)
+    record = read_best(out, BEST_LEGIBLE)
+    assert record is not None and record["timesteps"] == 200_100 and record["success_rate"] == 1.0
+    assert 0.5 < record["legibility_to_goal_equal"] < 1.0
+    assert load_policy(out / BEST_LEGIBLE.policy).num_timesteps == 200_100
+    json.loads((out / BEST_LEGIBLE.record).read_text(), parse_constant=lambda name: pytest.fail(f"{name} in JSON"))
+
+
 def test_a_run_keeps_its_most_legible_evaluation_and_old_curves_still_load(tmp_path):
-    """A tiny run writes the legibility columns and both selections' records; a curve whose
-    earlier rows predate the columns loads with NaN there."""
+    """A tiny run writes the legibility columns and both selections' records (strict JSON: no
+    figure is null, not NaN); a curve written before the columns existed loads without them, and
+    one whose earlier rows predate them (a resumed run) has NaN there."""
     config = SACConfig(learning_starts=50, eval_every=50, eval_episodes=2, checkpoint_every=100,
                        batch_size=32, buffer_size=10_000, net_arch=(32, 32))
     out = tmp_path / "seed0"
@@ -123,9 +171,15 @@ def test_a_run_keeps_its_most_legible_evaluation_and_old_curves_still_load(tmp_p
     header = next(csv.reader((out / "curve.csv").open()))
     assert header == CURVE_COLUMNS
     assert "legibility_to_goal_equal_side" in header
-    assert read_best(out, BEST) is not None
+    assert math.isnan(read_best(out, BEST)["legibility_to_goal_equal"])  # it never arrives
+    assert "NaN" not in (out / BEST.record).read_text()
     # A policy this young does not reach 95%, so nothing is ranked by legibility yet.
     assert read_best(out, BEST_LEGIBLE) is None
+
+    before = tmp_path / "before" / "seed0"
+    before.mkdir(parents=True)
+    (before / "curve.csv").write_text(",".join(CURVE_COLUMNS[:8]) + "\n5000,1,1,0.5,1,0.03,0.5,0.5\n")
+    assert "legibility_to_goal_equal" not in load_curves(tmp_path / "before")["seed0"][0]
 
     old = tmp_path / "old" / "seed0"
     old.mkdir(parents=True)

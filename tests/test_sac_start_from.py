@@ -88,10 +88,52 @@ def test_the_started_run_begins_with_the_sources_networks(source, tmp_path):
 ])
 def test_a_start_from_another_training_is_refused_before_anything_is_written(source, tmp_path, change, differs):
     out = tmp_path / "other" / "seed0"
-    with pytest.raises(RunFolderError, match=differs):
+    with pytest.raises(RunFolderError, match=f"{differs}.*a run started from it keeps all but learning_rate"):
         train_sac(seed=0, steps=200, out_dir=out, config=replace(LOWER, **change), start_from=source,
                   progress_bar=False)
     assert not out.exists()
+
+
+def test_a_start_from_without_the_sources_buffer_refills_and_keeps_only_the_checkpoints_curve(source, tmp_path,
+                                                                                             capsys):
+    """The refill's steps count on top of the checkpoint's: the curve keeps the source's rows up
+    to the checkpoint only, and ``started_from`` names the checkpoint's step."""
+    import shutil
+
+    bare = tmp_path / "bare" / "seed0"
+    shutil.copytree(source, bare)
+    (bare / "replay_buffer.npz").unlink()
+    with (bare / "curve.csv").open("a") as f:  # a row the source wrote after its checkpoint (then stopped)
+        f.write("200,9.0,1.0,1.0,1.0,0.0,1.0,1.0,,,\n")
+    out = tmp_path / "from-bare" / "seed0"
+    train_sac(seed=0, steps=300, out_dir=out, config=replace(LOWER, resume_refill=50), start_from=bare,
+              progress_bar=False)
+    printed = capsys.readouterr().out
+    assert f"starting seed 0 from {bare} at 150 steps; 100 to go after 50 refilled" in printed
+    rows = [int(r["timesteps"]) for r in csv.DictReader((out / "curve.csv").open())]
+    assert rows == [50, 100, 150, 250, 300]  # not the source's 200, which came after its checkpoint
+    assert json.loads((out / "config.json").read_text())["started_from"]["timesteps"] == 150
+
+
+def test_a_start_from_replaces_what_the_output_folder_held_and_checkpoints_at_once(source, tmp_path, monkeypatch):
+    """The new run's folder may hold an older run of the same env: none of its files survive, and
+    the started run has a checkpoint of its own before its first update, so that an interrupted
+    start resumes from the source's networks."""
+    out = tmp_path / "reused" / "seed0"
+    train_sac(seed=1, steps=200, out_dir=out, config=LOWER, progress_bar=False)
+
+    def interrupted(self, *args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(SAC, "learn", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        train_sac(seed=0, steps=300, out_dir=out, config=LOWER, start_from=source, progress_bar=False)
+    monkeypatch.undo()
+    assert not (out / "policy.zip").exists() and not (out / "best.json").exists()
+    assert SAC.load(out / "checkpoint.zip", device="cpu").num_timesteps == 150
+    assert [int(r["timesteps"]) for r in csv.DictReader((out / "curve.csv").open())] == [50, 100, 150]
+    train_sac(seed=0, steps=250, out_dir=out, resume=True, config=LOWER, progress_bar=False)
+    assert SAC.load(out / "checkpoint.zip", device="cpu").num_timesteps == 250
 
 
 def test_start_from_refuses_a_folder_without_checkpoint_itself_and_resume(source, tmp_path):
@@ -103,6 +145,19 @@ def test_start_from_refuses_a_folder_without_checkpoint_itself_and_resume(source
     with pytest.raises(RunFolderError, match="give one of them"):
         train_sac(seed=0, steps=200, out_dir=tmp_path / "b", resume=True, config=LOWER, start_from=source,
                   progress_bar=False)
+    with pytest.raises(RunFolderError, match="needs --out"):
+        train_sac(seed=0, steps=200, config=LOWER, start_from=source, progress_bar=False)
+    unrecorded = tmp_path / "unrecorded"
+    unrecorded.mkdir()
+    (unrecorded / "checkpoint.zip").write_bytes((source / "checkpoint.zip").read_bytes())
+    with pytest.raises(RunFolderError, match="no readable config.json"):
+        train_sac(seed=0, steps=200, out_dir=tmp_path / "c", config=LOWER, start_from=unrecorded, progress_bar=False)
+    corrupt = tmp_path / "corrupt"
+    corrupt.mkdir()
+    (corrupt / "config.json").write_text((source / "config.json").read_text())
+    (corrupt / "checkpoint.zip").write_bytes(b"not a zip")
+    with pytest.raises(RunFolderError, match="cannot load"):
+        train_sac(seed=0, steps=200, out_dir=tmp_path / "d", config=LOWER, start_from=corrupt, progress_bar=False)
 
 
 def test_the_cli_explains_a_refused_start_from(tmp_path):
