@@ -21,6 +21,7 @@ goal is paid as progress (docs/planners.md).
 
     .venv/bin/python bench/bench_reward_time_pressure.py [--view side] [--scenes 12] [--gamma 0.99]
         [--also data/sac-legible-arc-capped-demos/seed0/checkpoint.zip] [--path-weight 15] [--caps 0.02,0.05]
+        [--weight 300 --policy data/sac-legible-arc-w300-demos/seed0/policy.zip]
 """
 
 from __future__ import annotations
@@ -55,11 +56,12 @@ def main() -> None:
     parser.add_argument("--path-weight", type=float, default=15.0, help="cost per metre travelled, 1/m")
     parser.add_argument("--shaping-weight", type=float, default=1.0, help="k of the capped variants' shaping")
     parser.add_argument("--caps", default="0.02,0.01", help="goal-distance caps to compare, metres, comma-separated")
+    parser.add_argument("--weight", type=float, default=150.0, help="W of the arc progress term (sac-arc: 150)")
     args = parser.parse_args()
 
-    base = RewardConfig(legibility_progress_weight=150.0, legibility_progress_rule="arc")
+    base = RewardConfig(legibility_progress_weight=args.weight, legibility_progress_rule="arc")
     caps = [float(cap) for cap in args.caps.split(",")]
-    variants = {"Eq. 1 + arc 150": base}
+    variants = {f"Eq. 1 + arc {args.weight:g}": base}
     variants.update({f"goal capped {cap * 100:g} cm": replace(base, goal_distance_cap=cap, shaping_discount=args.gamma,
                                                                   goal_shaping_weight=args.shaping_weight)
                      for cap in caps})
