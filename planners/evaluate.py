@@ -216,7 +216,7 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
         measured = [r for r in group if not r.get("error")]
 
         def mean(name: str, group: list = measured) -> float:
-            return _nanmean([float(r[name]) for r in group])
+            return nanmean([float(r[name]) for r in group])
 
         def peak(name: str, group: list = measured) -> float:
             return float(np.max([r[name] for r in group])) if group else math.nan
@@ -234,7 +234,8 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return summary
 
 
-def _nanmean(values: Sequence[float]) -> float:
+def nanmean(values: Sequence[float]) -> float:
+    """The mean of the values that are not NaN (NaN where none is)."""
     values = [v for v in values if not math.isnan(v)]
     return float(np.mean(values)) if values else math.nan
 

@@ -37,7 +37,6 @@ from planners.sac_runs import (  # noqa: F401 (RUN_FOLDERS, RUN_CONFIG, ...: whe
     DEMOS_SUFFIX,
     RUN_CONFIG,
     RUN_FOLDERS,
-    START_FROM_KEYS,
     TRAINING_KEYS,
     RunFolderError,
     check_run_folder,
@@ -66,7 +65,6 @@ from robot.viewpoint import Viewpoint, has_opposite, opposite
 
 DEFAULT_POLICY = DATA / RUN_FOLDERS["v1"] / "seed0" / "policy.zip"
 BEST_POLICY, BEST_RECORD = BEST.policy, BEST.record  # the best evaluation's policy and its figures
-BEST_LEGIBLE_POLICY, BEST_LEGIBLE_RECORD = BEST_LEGIBLE.policy, BEST_LEGIBLE.record
 CURVE_COLUMNS = ["timesteps", "wall_minutes", "mean_return", "success_rate", "success_rate_10cm",
                  "median_final_distance", "success_rate_side", "success_rate_top",
                  # since session 15 (an older run's rows have none: '' in its curve.csv)
@@ -168,7 +166,7 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
 
     ``start_from`` (a run folder) begins a new run in ``out_dir`` from that run's checkpoint and
     replay buffer, with ``config``'s learner settings: the same env and demonstrations, but, say,
-    a lower learning rate for the last stretch (``START_FROM_KEYS``). The step count goes on from
+    a lower learning rate for the last stretch (``planners.sac_runs.START_FROM_KEYS``). The step count goes on from
     the checkpoint's, the learning curve starts with the source's rows up to it, and
     ``config.json`` records where the run began (``started_from``); a ``resume`` of it later
     goes on from its own checkpoint."""

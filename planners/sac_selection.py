@@ -41,7 +41,7 @@ def evaluate_policy_success(model, env: LegibleReachEnv, episodes: int, seed_bas
     during the episode), median final distance, success per viewpoint, and the legibility to goal
     under equal timing overall and per viewpoint (the mean over the episodes that arrive and can
     be retimed; NaN where none does)."""
-    from planners.evaluate import EvaluationConfig, equal_timing_legibility
+    from planners.evaluate import EvaluationConfig, equal_timing_legibility, nanmean
 
     timing = EvaluationConfig()
 
@@ -67,18 +67,13 @@ def evaluate_policy_success(model, env: LegibleReachEnv, episodes: int, seed_bas
         "success_rate": float(np.mean(success)),
         "success_rate_10cm": float(np.mean(success10)),
         "median_final_distance": float(np.median(final)),
-        "legibility_to_goal_equal": _nanmean(legibility),
+        "legibility_to_goal_equal": nanmean(legibility),
     }
     for view in VIEWS:
         rows = episodes_by_view[view]
         stats[f"success_rate_{view}"] = float(np.mean([ok for ok, _ in rows])) if rows else math.nan
-        stats[f"legibility_to_goal_equal_{view}"] = _nanmean([value for _, value in rows])
+        stats[f"legibility_to_goal_equal_{view}"] = nanmean([value for _, value in rows])
     return stats
-
-
-def _nanmean(values: list[float]) -> float:
-    finite = [v for v in values if not math.isnan(v)]
-    return float(np.mean(finite)) if finite else math.nan
 
 
 def _number(row: dict[str, Any], key: str) -> float:
