@@ -207,7 +207,8 @@ def train_sac_command(
     resume: bool = typer.Option(False, help="continue from the checkpoint in the output folder"),
     start_from: Path | None = typer.Option(
         None, help="begin a new run in --out from this run folder's checkpoint and replay buffer (same env and "
-                   "demonstrations; the learning rate may differ, e.g. a lower one for a last stretch)"),
+                   "demonstrations; the learning rate and --gamma may differ, e.g. a lower rate for a last "
+                   "stretch or a longer discount for a precise policy)"),
     learning_rate: float | None = typer.Option(None, help="Adam learning rate (default SACConfig's; Table I: 3e-3)"),
     gamma: float | None = typer.Option(None, help="discount factor (default SACConfig's; Table I: 0.95)"),
     torque_scale: float | None = typer.Option(None, help="fraction of the effort limits an action of 1 commands"),

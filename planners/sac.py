@@ -166,10 +166,10 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
 
     ``start_from`` (a run folder) begins a new run in ``out_dir`` from that run's checkpoint and
     replay buffer, with ``config``'s learner settings: the same env and demonstrations, but, say,
-    a lower learning rate for the last stretch (``planners.sac_runs.START_FROM_KEYS``). The step count goes on from
-    the checkpoint's, the learning curve starts with the source's rows up to it, and
-    ``config.json`` records where the run began (``started_from``); a ``resume`` of it later
-    goes on from its own checkpoint."""
+    a lower learning rate for the last stretch, or a longer discount
+    (``planners.sac_runs.START_FROM_KEYS``). The step count goes on from the checkpoint's, the
+    learning curve starts with the source's rows up to it, and ``config.json`` records where the
+    run began (``started_from``); a ``resume`` of it later goes on from its own checkpoint."""
     import json
 
     from stable_baselines3 import SAC
@@ -198,11 +198,12 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
         checkpoint = origin / "checkpoint.zip"
         if not checkpoint.exists():
             raise FileNotFoundError(f"no checkpoint to resume at {checkpoint}; train without --resume first")
-        # The learning rate is this run's (a started-from run may lower it): SB3 rebuilds its
-        # schedule from it on load and sets the optimisers' rate from the schedule every update.
+        # The learning rate and discount are this run's (a started-from run may change them): SB3
+        # rebuilds its schedule from the rate on load and sets the optimisers' rate from the
+        # schedule every update; its critic targets read gamma every update.
         try:
             model = SAC.load(checkpoint, env=env, device="cpu", **_demo_buffer(config),
-                             custom_objects={"learning_rate": config.learning_rate})
+                             custom_objects={"learning_rate": config.learning_rate, "gamma": config.gamma})
         except Exception as err:  # a truncated or foreign zip: nothing in out_dir has been touched
             raise RunFolderError(f"cannot load {checkpoint} ({type(err).__name__}: {err})") from err
         at_checkpoint = int(model.num_timesteps)  # a refill below counts its steps on top

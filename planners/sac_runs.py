@@ -141,11 +141,18 @@ def _read_env(path: Path, keys: tuple[str, ...] | None = None) -> EnvConfig | No
 # The learner's settings a run keeps from its start: SAC.load restores the saved ones whatever the
 # config says, and the demonstrations are shown again from the library the config names, so a
 # resume that names others would go on with a mixture while config.json recorded only the new ones.
-TRAINING_KEYS = ("gamma", "learning_rate", "batch_size", "tau", "net_arch", "demonstrations", "demo_fraction",
-                 "demo_viewpoints")
+# (The buffer's size is the checkpoint's too: SB3 rebuilds the buffer it saved.)
+TRAINING_KEYS = ("gamma", "learning_rate", "batch_size", "buffer_size", "tau", "net_arch", "demonstrations",
+                 "demo_fraction", "demo_viewpoints")
 # What a run started from another run's checkpoint (``train_sac(start_from=...)``) may change: the
-# rest shapes the networks, the value or the data the checkpoint learned from.
-START_FROM_KEYS = ("learning_rate",)
+# rest shapes the networks or the data the checkpoint learned from. A new discount only changes
+# what the critics bootstrap towards (they relearn it from the same transitions), unless the
+# reward itself discounts (the capped goal term's shaping follows gamma: its buffered rewards
+# would belong to another reward).
+START_FROM_KEYS = ("learning_rate", "gamma")
+# The env field that follows the learner's gamma (the CLI sets it so); it changes no reward while
+# the goal term is uncapped.
+GAMMA_FOLLOWER = "reward.shaping_discount"
 
 
 def check_run_folder(env: EnvConfig, folder: str | Path, resume: bool, training: dict[str, Any] | None = None) -> None:
@@ -185,7 +192,8 @@ def run_differences(env: EnvConfig, folder: str | Path, training: dict[str, Any]
 def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config: Any) -> Path:
     """The run folder a new run starts from, checked before anything is written: it has a
     checkpoint, and was trained on this env with the same demonstrations and the settings that
-    shape the networks and the value (all but ``START_FROM_KEYS``' learning rate); raises
+    shape the networks (all but ``START_FROM_KEYS``: the learning rate and, where the reward does
+    not discount, gamma); raises
     ``RunFolderError`` saying what is wrong."""
     source = Path(start_from)
     if resume:
@@ -200,6 +208,11 @@ def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config
                              "with cannot be checked, so a run cannot start from it")
     kept = {key: getattr(config, key) for key in TRAINING_KEYS if key not in START_FROM_KEYS}
     differing = run_differences(config.env, source, kept)
+    if config.env.reward.goal_distance_cap is None:
+        differing = [name for name in differing if name != GAMMA_FOLLOWER]
+    elif not _same(float(recorded_settings(source).get("gamma", config.gamma)), float(config.gamma)):
+        raise RunFolderError(f"{source}'s rewards were shaped with its own gamma (the capped goal term's shaping "
+                             "discounts): a run started from it cannot change gamma")
     if differing:
         raise RunFolderError(f"{source} was trained on another env or with other settings ({', '.join(differing)} "
                              f"differ); a run started from it keeps all but {', '.join(START_FROM_KEYS)}: give "

@@ -427,7 +427,8 @@ def test_a_run_resumes_only_with_the_learner_settings_and_demonstrations_it_star
     check_run_folder(with_demos.env, run, True, settings(replace(with_demos, demonstrations="data/demos-views/")))
     for other, key in ((replace(with_demos, demonstrations=None), "demonstrations"),
                        (replace(with_demos, demo_fraction=0.25), "demo_fraction"),
-                       (replace(with_demos, gamma=0.99), "gamma")):
+                       (replace(with_demos, gamma=0.99), "gamma"),
+                       (replace(with_demos, buffer_size=with_demos.buffer_size // 2), "buffer_size")):
         for resume in (True, False):
             with pytest.raises(RunFolderError, match=f"other settings \\({key} differ"):
                 check_run_folder(other.env, run, resume, settings(other))

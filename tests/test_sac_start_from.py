@@ -80,15 +80,42 @@ def test_the_started_run_begins_with_the_sources_networks(source, tmp_path):
     assert all(torch.equal(theirs[k], ours[k]) for k in theirs)
 
 
+def test_a_run_started_from_a_checkpoint_may_take_a_longer_discount(source, tmp_path):
+    """The critics bootstrap with the new gamma from the first update; the env (whose uncapped
+    goal term ignores the shaping discount the CLI sets from gamma) counts as the same."""
+    out = tmp_path / "gamma" / "seed0"
+    longer = replace(LOWER, gamma=0.99, env=EnvConfig(reward=RewardConfig(shaping_discount=0.99)))
+    train_sac(seed=0, steps=200, out_dir=out, config=longer, start_from=source, progress_bar=False)
+    model = SAC.load(out / "checkpoint.zip", device="cpu")
+    assert model.gamma == pytest.approx(0.99) and model.num_timesteps == 200
+    record = json.loads((out / "config.json").read_text())
+    assert record["gamma"] == pytest.approx(0.99) and record["started_from"]["timesteps"] == 150
+
+
+def test_a_new_discount_is_refused_where_the_reward_itself_discounts(tmp_path):
+    """The capped goal term's shaping is discounted with the learner's gamma: the buffered rewards
+    would belong to another reward."""
+    capped = replace(TINY, gamma=0.95, env=EnvConfig(reward=RewardConfig(goal_distance_cap=0.02,
+                                                                          shaping_discount=0.95)))
+    source = tmp_path / "capped" / "seed0"
+    train_sac(seed=0, steps=100, out_dir=source, config=capped, progress_bar=False)
+    longer = replace(capped, gamma=0.99, env=EnvConfig(reward=RewardConfig(goal_distance_cap=0.02,
+                                                                            shaping_discount=0.99)))
+    out = tmp_path / "longer" / "seed0"
+    with pytest.raises(RunFolderError, match="cannot change gamma"):
+        train_sac(seed=0, steps=200, out_dir=out, config=longer, start_from=source, progress_bar=False)
+    assert not out.exists()
+
+
 @pytest.mark.parametrize("change, differs", [
-    ({"gamma": 0.99}, "gamma"),
+    ({"batch_size": 64}, "batch_size"),
     ({"net_arch": (64, 64)}, "net_arch"),
     ({"env": EnvConfig(reward=RewardConfig(legibility_progress_weight=300, legibility_progress_rule="arc"))},
      "reward.legibility_progress_weight"),
 ])
 def test_a_start_from_another_training_is_refused_before_anything_is_written(source, tmp_path, change, differs):
     out = tmp_path / "other" / "seed0"
-    with pytest.raises(RunFolderError, match=f"{differs}.*a run started from it keeps all but learning_rate"):
+    with pytest.raises(RunFolderError, match=f"{differs}.*a run started from it keeps all but learning_rate, gamma"):
         train_sac(seed=0, steps=200, out_dir=out, config=replace(LOWER, **change), start_from=source,
                   progress_bar=False)
     assert not out.exists()

@@ -1,0 +1,52 @@
+"""``legible compare``: a planner against a reference on the same held-out scenes (``planners.compare``)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+console = Console()
+
+
+def compare_command(
+    evaluation: Path = typer.Argument(..., help="per-episode CSV from `legible evaluate --out`"),
+    planner: str = typer.Option(..., "--planner", "-p", help="the planner in EVALUATION to compare"),
+    against: Path | None = typer.Option(
+        None, help="the reference's per-episode CSV (default EVALUATION itself), e.g. data/evaluation/expert_100.csv"),
+    reference: str = typer.Option("expert", help="the reference planner in --against (e.g. the policy's RL-Mix "
+                                                 "for the ablation effect)"),
+    metric: str = typer.Option("legibility_to_goal_equal", help="a numeric column of the evaluation"),
+    out: Path | None = typer.Option(None, "--out", "-o", help="also write the comparison to this CSV"),
+) -> None:
+    """PLANNER minus REFERENCE on METRIC, scene by scene: mean difference and its standard error per viewpoint."""
+    from planners.compare import COMPARISON_FIELDS, ComparisonError, paired_comparison, read_evaluation
+    from planners.evaluate import write_csv
+
+    try:
+        rows = read_evaluation(evaluation)
+        reference_rows = rows if against is None else read_evaluation(against)
+        comparison = paired_comparison(rows, planner, reference_rows, reference, metric)
+    except ComparisonError as err:
+        raise typer.BadParameter(str(err)) from None
+
+    def number(value: float, sign: str = "") -> str:
+        return "-" if math.isnan(value) else f"{value:{sign}.4f}"
+
+    table = Table(title=f"{planner} minus {reference}: {metric}, paired by scene")
+    for column in ("view", "pairs", "left out", planner, reference, "difference", "SE", "success 2cm"):
+        table.add_column(column, justify="left" if column == "view" else "right")
+    for row in comparison:
+        table.add_row(row["viewpoint"], str(row["pairs"]), str(row["unpaired"]), number(row["planner_mean"]),
+                      number(row["reference_mean"]), number(row["difference"], "+"), number(row["standard_error"]),
+                      f"{100 * row['success_rate']:.0f}%")
+    Console(file=console.file, width=max(console.width, 120)).print(table)
+    if out is not None:
+        console.print(f"[green]wrote[/] {write_csv(comparison, out, COMPARISON_FIELDS)}")
+
+
+def register(app: typer.Typer) -> None:
+    app.command("compare")(compare_command)

@@ -1,0 +1,89 @@
+"""``legible compare``: a planner against a reference on the same held-out scenes, paired by
+(viewpoint, scene seed), from the CSVs ``legible evaluate`` writes."""
+
+import csv
+import math
+
+import pytest
+from typer.testing import CliRunner
+
+from app.cli import app
+from planners.compare import ComparisonError, paired_comparison, read_evaluation
+from planners.evaluate import ROW_FIELDS, EvaluationConfig, evaluate, write_csv
+
+
+@pytest.fixture(scope="module")
+def evaluations(tmp_path_factory):
+    """Two real evaluations written apart: the expert on 3 scenes per view, the straight reach on 2."""
+    folder = tmp_path_factory.mktemp("compare")
+    expert = evaluate(EvaluationConfig(episodes=3, planners=("expert",)), progress=False)
+    straight = evaluate(EvaluationConfig(episodes=2, planners=("straight",)), progress=False)
+    return (write_csv(expert.rows, folder / "expert.csv", ROW_FIELDS),
+            write_csv(straight.rows, folder / "straight.csv", ROW_FIELDS))
+
+
+def test_the_comparison_pairs_the_same_scenes_of_two_evaluations(evaluations):
+    expert_csv, straight_csv = evaluations
+    expert, straight = read_evaluation(expert_csv), read_evaluation(straight_csv)
+    comparison = paired_comparison(straight, "straight", expert, "expert")
+    assert [row["viewpoint"] for row in comparison] == ["side", "top"]
+    for row in comparison:
+        ours = {r["seed"]: float(r["legibility_to_goal_equal"]) for r in straight if r["viewpoint"] == row["viewpoint"]}
+        theirs = {r["seed"]: float(r["legibility_to_goal_equal"]) for r in expert if r["viewpoint"] == row["viewpoint"]}
+        differences = [ours[seed] - theirs[seed] for seed in ours]  # the expert's third scene has no partner
+        assert row["pairs"] == 2 and row["unpaired"] == 0
+        assert row["difference"] == pytest.approx(sum(differences) / 2)
+        assert row["standard_error"] == pytest.approx(abs(differences[0] - differences[1]) / 2)
+        assert row["planner_mean"] - row["reference_mean"] == pytest.approx(row["difference"])
+        assert row["difference"] < 0  # the straight reach is less legible than the expert's path
+        assert row["success_rate"] == 1.0
+
+
+def _rows(planner, values, view="side"):
+    return [{"planner": planner, "viewpoint": view, "seed": str(10_000 + i), "success": str(v != ""),
+             "legibility_to_goal_equal": v} for i, v in enumerate(values)]
+
+
+def test_episodes_without_the_metric_are_left_out_and_counted():
+    comparison = paired_comparison(_rows("a", ["0.7", "", "0.6", "0.5"]), "a", _rows("b", ["0.6", "0.6", "", "0.4"]), "b")
+    (row,) = comparison
+    assert row["pairs"] == 2 and row["unpaired"] == 2
+    assert row["difference"] == pytest.approx(0.1) and row["standard_error"] == pytest.approx(0.0)
+    assert row["success_rate"] == 0.75
+    (single,) = paired_comparison(_rows("a", ["0.7"]), "a", _rows("b", ["0.6"]), "b")
+    assert single["difference"] == pytest.approx(0.1) and math.isnan(single["standard_error"])
+
+
+def test_what_cannot_be_compared_is_refused_saying_why(evaluations, tmp_path):
+    expert_csv, _ = evaluations
+    expert = read_evaluation(expert_csv)
+    with pytest.raises(ComparisonError, match="no sac episodes .*it holds: expert"):
+        paired_comparison(expert, "sac", expert, "expert")
+    with pytest.raises(ComparisonError, match="share no scene"):
+        paired_comparison(_rows("a", ["0.7"], view="top"), "a", _rows("b", ["0.7"]), "b")
+    with pytest.raises(ComparisonError, match="twice for scene 10000"):
+        paired_comparison(_rows("a", ["0.7", "0.6"]) * 2, "a", _rows("b", ["0.7"]), "b")
+    with pytest.raises(ComparisonError, match="no peak_speed column"):
+        paired_comparison(expert, "expert", expert, "expert", metric="peak_speed")
+    with pytest.raises(ComparisonError, match="does not exist"):
+        read_evaluation(tmp_path / "missing.csv")
+    summary = tmp_path / "x_summary.csv"
+    summary.write_text("planner,viewpoint,episodes\nexpert,side,3\n")
+    with pytest.raises(ComparisonError, match="not a per-episode evaluation"):
+        read_evaluation(summary)
+
+
+def test_the_cli_prints_and_writes_the_comparison(evaluations, tmp_path):
+    expert_csv, straight_csv = evaluations
+    out = tmp_path / "comparison.csv"
+    result = CliRunner().invoke(app, ["compare", str(straight_csv), "-p", "straight", "--against", str(expert_csv),
+                                      "--out", str(out)], env={"COLUMNS": "200"})
+    assert result.exit_code == 0, result.output
+    assert "straight minus expert" in result.output and "side" in result.output
+    written = list(csv.DictReader(out.open()))
+    assert [row["viewpoint"] for row in written] == ["side", "top"] and written[0]["pairs"] == "2"
+    # the same file on both sides: the expert against itself is exactly level
+    result = CliRunner().invoke(app, ["compare", str(expert_csv), "-p", "expert"], env={"COLUMNS": "200"})
+    assert result.exit_code == 0 and "+0.0000" in result.output
+    result = CliRunner().invoke(app, ["compare", str(expert_csv), "-p", "bc"], env={"COLUMNS": "200"})
+    assert result.exit_code != 0 and "no bc episodes" in result.output
