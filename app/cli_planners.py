@@ -208,10 +208,7 @@ def train_sac_command(
     start_from: Path | None = typer.Option(
         None, help="begin a new run in --out from this run folder's checkpoint and replay buffer (same env and "
                    "demonstrations; the learning rate and --gamma may differ, e.g. a lower rate for a last "
-                   "stretch or a longer discount for a precise policy)"),
-    critic_warmup: int = typer.Option(
-        0, min=0, help="with --start-from: updates of the critics alone at this run's --gamma before training "
-                       "(e.g. 50000 for a longer discount than the source's)"),
+                   "stretch or a longer discount)"),
     learning_rate: float | None = typer.Option(None, help="Adam learning rate (default SACConfig's; Table I: 3e-3)"),
     gamma: float | None = typer.Option(None, help="discount factor (default SACConfig's; Table I: 0.95)"),
     torque_scale: float | None = typer.Option(None, help="fraction of the effort limits an action of 1 commands"),
@@ -294,7 +291,6 @@ def train_sac_command(
         raise typer.BadParameter(str(err)) from None
     try:
         path = train_sac(seed=seed, out_dir=out, resume=resume, config=config, start_from=start_from,
-                         critic_warmup=critic_warmup,
                          **_given(steps=steps))
     except RunFolderError as err:  # the folder holds another env's run, or no usable checkpoint: nothing was written
         _fail(str(err))

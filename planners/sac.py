@@ -154,8 +154,7 @@ def _make_callback(config: SACConfig, out_dir: Path, buffer_path: Path, curve_pa
 
 
 def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = None, resume: bool = False,
-              config: SACConfig = SACConfig(), progress_bar: bool = True, start_from: str | Path | None = None,
-              critic_warmup: int = 0) -> Path:
+              config: SACConfig = SACConfig(), progress_bar: bool = True, start_from: str | Path | None = None) -> Path:
     """Train SAC for ``steps`` environment steps in total (a resumed run continues to that
     total). Writes ``policy.zip`` (final), ``checkpoint.zip``, ``curve.csv``, ``config.json`` and
     the policies of the best training-time evaluations with their records (``best_policy.zip`` and
@@ -170,9 +169,7 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     a lower learning rate for the last stretch, or a longer discount
     (``planners.sac_runs.START_FROM_KEYS``). The step count goes on from the checkpoint's, the
     learning curve starts with the source's rows up to it, and ``config.json`` records where the
-    run began (``started_from``); a ``resume`` of it later goes on from its own checkpoint.
-    ``critic_warmup`` (with ``start_from``) first fits the critics alone to this run's discount
-    for that many updates on the buffer it starts with (``planners.sac_warmup``)."""
+    run began (``started_from``); a ``resume`` of it later goes on from its own checkpoint."""
     import json
 
     from stable_baselines3 import SAC
@@ -183,9 +180,6 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
         from planners.demos import DemoLibrary
 
         DemoLibrary.load(config.demonstrations)
-    if critic_warmup < 0 or (critic_warmup and start_from is None):
-        raise RunFolderError("--critic-warmup fits a started run's critics to its new discount: it goes with "
-                             "--start-from, as a number of updates >= 0")
     if start_from is not None and out_dir is None:
         raise RunFolderError("--start-from needs --out: a folder of the new run's own (the default folder may "
                              "hold another run of this kind)")
@@ -246,11 +240,6 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
         from planners.sac_demos import show_demonstrations
 
         show_demonstrations(model, config.demonstrations, config.env, config.demo_viewpoints)
-    if critic_warmup:  # on the buffer with its demonstrations, as training samples it
-        from planners.sac_warmup import warm_up_critics
-
-        warm_up_critics(model, critic_warmup, config.batch_size)
-        save_checkpoint(model, out_dir, buffer_path)
     # The run's own log folder: SB3 otherwise makes an empty SB3-<timestamp> folder in the
     # system temp directory on every learn(); its progress CSV is useful here.
     from stable_baselines3.common.logger import configure as configure_logger
@@ -261,7 +250,7 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     model.set_logger(configure_logger(str(log_dir), ["csv"]))
     record = {"seed": seed, "steps": steps, **jsonable(asdict(config))}
     if source is not None:
-        record["started_from"] = {"folder": str(source), "timesteps": at_checkpoint, "critic_warmup": critic_warmup}
+        record["started_from"] = {"folder": str(source), "timesteps": at_checkpoint}
     elif resume and "started_from" in (earlier := recorded_settings(out_dir)):
         record["started_from"] = earlier["started_from"]
     (out_dir / RUN_CONFIG).write_text(json.dumps(record, indent=2))

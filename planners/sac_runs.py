@@ -148,7 +148,8 @@ TRAINING_KEYS = ("gamma", "learning_rate", "batch_size", "buffer_size", "tau", "
 # rest shapes the networks or the data the checkpoint learned from. A new discount only changes
 # what the critics bootstrap towards (they relearn it from the same transitions), unless the
 # reward itself discounts (the capped goal term's shaping follows gamma: its buffered rewards
-# would belong to another reward).
+# would belong to another reward). (Measured in session 16: precise gamma-0.95 policies started at
+# 0.99 lost their precision within 15K steps, with or without fitting the critics first.)
 START_FROM_KEYS = ("learning_rate", "gamma")
 # The env field that follows the learner's gamma (the CLI sets it so); it changes no reward while
 # the goal term is uncapped.

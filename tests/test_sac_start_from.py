@@ -60,12 +60,12 @@ def test_a_run_started_from_a_checkpoint_goes_on_from_it_with_its_own_learning_r
     assert float(rows[3]["wall_minutes"]) >= float(rows[2]["wall_minutes"])
     record = json.loads((out / "config.json").read_text())
     assert record["learning_rate"] == pytest.approx(3e-4)
-    assert record["started_from"] == {"folder": str(source), "timesteps": 150, "critic_warmup": 0}
+    assert record["started_from"] == {"folder": str(source), "timesteps": 150}
 
     # It is a run of its own now: a resume continues its checkpoint and keeps the record.
     train_sac(seed=0, steps=300, out_dir=out, resume=True, config=LOWER, progress_bar=False)
     assert SAC.load(out / "checkpoint.zip", device="cpu").num_timesteps == 300
-    assert json.loads((out / "config.json").read_text())["started_from"] == {"folder": str(source), "timesteps": 150, "critic_warmup": 0}
+    assert json.loads((out / "config.json").read_text())["started_from"] == {"folder": str(source), "timesteps": 150}
 
 
 def test_the_started_run_begins_with_the_sources_networks(source, tmp_path):
@@ -90,31 +90,6 @@ def test_a_run_started_from_a_checkpoint_may_take_a_longer_discount(source, tmp_
     assert model.gamma == pytest.approx(0.99) and model.num_timesteps == 200
     record = json.loads((out / "config.json").read_text())
     assert record["gamma"] == pytest.approx(0.99) and record["started_from"]["timesteps"] == 150
-
-
-def test_a_critic_warm_up_fits_the_critics_to_the_new_discount_and_leaves_the_policy(source, tmp_path, capsys):
-    """Zero further env steps: the checkpoint holds the source's actor and entropy coefficient,
-    bit for bit, and critics whose values moved away from zero as a longer discount puts them
-    (the source's rewards are all negative)."""
-    import torch
-
-    out = tmp_path / "warm" / "seed0"
-    longer = replace(LOWER, gamma=0.99, env=EnvConfig(reward=RewardConfig(shaping_discount=0.99)))
-    train_sac(seed=0, steps=150, out_dir=out, config=longer, start_from=source, progress_bar=False, critic_warmup=1000)
-    printed = capsys.readouterr().out
-    assert "warming up the critics at gamma 0.99: 1000 updates" in printed
-    before, after = (float(x) for x in printed.split("mean Q ")[-1].split()[0::2][:2])
-    theirs, ours = SAC.load(source / "checkpoint.zip", device="cpu"), SAC.load(out / "checkpoint.zip", device="cpu")
-    assert ours.num_timesteps == 150 and ours.gamma == pytest.approx(0.99)
-    for name, parameter in theirs.actor.state_dict().items():
-        assert torch.equal(parameter, ours.actor.state_dict()[name]), name
-    assert torch.equal(theirs.log_ent_coef, ours.log_ent_coef)
-    assert not all(torch.equal(p, q) for p, q in zip(theirs.critic.parameters(), ours.critic.parameters(), strict=True))
-    assert after < 1.5 * before < 0
-    assert json.loads((out / "config.json").read_text())["started_from"]["critic_warmup"] == 1000
-    with pytest.raises(RunFolderError, match="--critic-warmup .* goes with --start-from"):
-        train_sac(seed=0, steps=200, out_dir=tmp_path / "no-source", config=LOWER, progress_bar=False,
-                  critic_warmup=100)
 
 
 def test_a_new_discount_is_refused_where_the_reward_itself_discounts(tmp_path):
