@@ -1,8 +1,9 @@
 """The clip catalogue: every clip a study shows, rendered once and stored under opaque ids.
 
 ``build_catalogue`` keeps the clips already built for the same design, copies the motions
-shipped with the code whose fingerprint matches (``study.shipped_clips.copy_shipped``) and
-renders the rest (``study.clip_rendering``): each motion planned with its planner, put on the
+shipped with the code whose fingerprint matches (``study.shipped_clips.copy_shipped``) or whose
+motion, planned again, is the shipped one (``study.shipped_clips.ShippedReuse``) and renders the
+rest (``study.clip_rendering``): each motion planned with its planner, put on the
 study's timing and clip length (``study.clip_pipeline``), rendered from its viewpoint in both
 colour assignments (two files, ``CLIPS_DIR/<random id>.mp4``) and recorded with the truth
 (planner, viewpoint, scenario, which colour is the goal, timing, duration) in the database, one
@@ -122,7 +123,7 @@ def build_catalogue(engine: Engine, definition: StudyDefinition, clips_dir: str 
     """
     from study.catalogue_writer import CatalogueReport, CatalogueWriter
     from study.clip_rendering import render_motions
-    from study.shipped_clips import copy_shipped
+    from study.shipped_clips import ShippedReuse, copy_shipped
 
     secret = secrets.token_bytes(32) if color_secret is None else (
         color_secret.encode() if isinstance(color_secret, str) else bytes(color_secret))
@@ -137,9 +138,11 @@ def build_catalogue(engine: Engine, definition: StudyDefinition, clips_dir: str 
     writer = CatalogueWriter(engine, definition, study_id, clips_dir, secret, report, len(todo),
                              allow_weak=allow_weak, on_progress=on_progress)
     started = time.perf_counter()
+    reuse = None
     if shipped_dir is not None and not force:
         todo = copy_shipped(writer, todo, Path(shipped_dir) / definition.slug)
-    render_motions(writer, todo, planners, workers, on_missing)
+        reuse = ShippedReuse(Path(shipped_dir) / definition.slug, definition)
+    render_motions(writer, todo, planners, workers, on_missing, reuse=reuse)
     log.info("catalogue: %d clips rendered, %d shipped, %d reused in %.1f s", len(report.built) - len(report.shipped),
              len(report.shipped), len(report.reused), time.perf_counter() - started)
     return report

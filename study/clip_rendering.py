@@ -55,9 +55,12 @@ class _SceneGaps:
 
 def render_motions(writer: CatalogueWriter, specs: list[ClipSpec], planners: dict[str, Any] | None = None,
                    workers: int | None = None,
-                   on_missing: Callable[[PlannerUnavailable], None] | None = None) -> None:
+                   on_missing: Callable[[PlannerUnavailable], None] | None = None,
+                   reuse: Callable[[CatalogueWriter, ClipSpec, Trajectory, pipeline.ClipCheck], bool] | None = None) -> None:
     """Plan, check and render ``specs`` into ``writer``'s catalogue (``planners``: objects to use
-    instead of the shipped planners; the scene check always uses the real ones)."""
+    instead of the shipped planners; the scene check always uses the real ones). ``reuse`` is
+    offered each motion once planned, timed and gap-checked, and renders nothing where it
+    registers clips for it itself (True: ``study.shipped_clips.ShippedReuse``)."""
     definition, report = writer.definition, writer.report
     r = definition.render
     config = RenderConfig(r.width, r.height, r.fps)
@@ -95,6 +98,8 @@ def render_motions(writer: CatalogueWriter, specs: list[ClipSpec], planners: dic
                     if gap < definition.checks.min_legibility_gap:
                         check.failures.append(f"the scene cannot tell a legible motion from a straight one "
                                               f"(gap {gap:.3f} < {definition.checks.min_legibility_gap:g})")
+            if reuse is not None and reuse(writer, spec, timed, check):
+                continue
             files = []
             for assignment in pipeline.COLOR_ASSIGNMENTS:
                 clip_id, path = writer.new_file()

@@ -12,6 +12,14 @@ names, ``planners.registry.artefacts``). A retrained planner or a
 changed renderer changes the fingerprint, so its clips are rendered again instead of served
 stale; motions whose fingerprint still matches are copied under fresh opaque ids.
 
+A stale motion is planned again before it is rendered, and where the motion planned now is the
+shipped trajectory sample for sample, the renderer and what it draws are unchanged
+(``RENDER_SOURCES``: each entry's ``render_key``) and both the shipped check and the scene's
+legibility gap computed now pass, its shipped clips are what rendering would make: they are
+copied too (``ShippedReuse``). So an edit to code that moves no motion (an evaluation tool in
+``planners/``, a new reward option off by default) re-renders nothing, and a retrained policy
+re-renders only its own motions.
+
 The shipped files are public: whoever holds the repository can tell which shipped file shows
 which condition. A deployment that must rule that out renders its own clips
 (``legible clips build --force``, or ``build_catalogue(..., shipped_dir=None)``).
@@ -35,7 +43,9 @@ from robot.paths import shipped_root
 from study.definition import StudyDefinition
 
 if TYPE_CHECKING:
+    from robot.trajectory import Trajectory
     from study.catalogue_writer import CatalogueWriter
+    from study.clip_pipeline import ClipCheck
     from study.clip_specs import ClipSpec
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -47,6 +57,14 @@ WORK_FORMAT = "clips-with-motions/1"
 # planners' code and the pipeline that times, colours and checks the clips.
 CODE_SOURCES = ("robot", "planners", "study/clip_pipeline.py")
 CODE_SUFFIXES = (".py", ".xml", ".stl", ".obj", ".png")
+# What turns a timed motion into a clip's pixels and its visibility check: the renderer and the
+# colour detection, the robot model and scene it draws, the camera, the trajectory format, the
+# colours and the checks. ``tests/test_shipped_clips.py`` checks that the renderer imports nothing
+# of the project's beyond these. The scene's legibility gap, the clip's other check, is computed
+# again and compared instead.
+RENDER_SOURCES = ("robot/render.py", "robot/render_pool.py", "robot/clip_pixels.py", "robot/model.py",
+                  "robot/assets", "robot/viewpoint.py", "robot/scenario.py", "robot/trajectory.py", "robot/files.py",
+                  "study/clip_pipeline.py", "study/clip_rendering.py")
 
 
 def _files(root: Path, entries: tuple[str | Path, ...], suffixes: tuple[str, ...] | None = None) -> list[Path]:
@@ -77,6 +95,10 @@ def code_fingerprint(root: Path = REPO_ROOT) -> str:
     return _digest(root, _files(root, CODE_SOURCES, CODE_SUFFIXES))
 
 
+def render_fingerprint(root: Path = REPO_ROOT) -> str:
+    return _digest(root, _files(root, RENDER_SOURCES))
+
+
 def artefact_fingerprint(planner: str) -> str:
     """The planner's artefacts (``planners.registry.artefacts``), named relative to the shipped
     root, so that a checkout and an installed wheel agree."""
@@ -86,13 +108,24 @@ def artefact_fingerprint(planner: str) -> str:
     return _digest(root, _files(root, artefacts(planner)))
 
 
+def _design(spec: ClipSpec, definition: StudyDefinition) -> dict[str, Any]:
+    return {"role": spec.role, "planner": spec.planner, "viewpoint": spec.viewpoint,
+            "repetition": spec.repetition, "scenario": json.loads(spec.scenario_json),
+            "timing": definition.timing, "clip_seconds": definition.clip_seconds,
+            "arrival_seconds": definition.arrival_seconds, "render": asdict(definition.render),
+            "checks": asdict(definition.checks)}
+
+
 def motion_fingerprint(spec: ClipSpec, definition: StudyDefinition, code: str, artefacts: str) -> str:
     """The fingerprint of one motion's clips (see the module doc)."""
-    design = {"role": spec.role, "planner": spec.planner, "viewpoint": spec.viewpoint,
-              "repetition": spec.repetition, "scenario": json.loads(spec.scenario_json),
-              "timing": definition.timing, "clip_seconds": definition.clip_seconds,
-              "arrival_seconds": definition.arrival_seconds, "render": asdict(definition.render),
-              "checks": asdict(definition.checks), "code": code, "artefacts": artefacts}
+    design = {**_design(spec, definition), "code": code, "artefacts": artefacts}
+    return hashlib.sha256(json.dumps(design, sort_keys=True).encode()).hexdigest()
+
+
+def render_key(spec: ClipSpec, definition: StudyDefinition, render_code: str) -> str:
+    """What a motion's clips depend on besides the motion itself: its design and the renderer
+    (``RENDER_SOURCES``), not the code and artefacts that planned it."""
+    design = {**_design(spec, definition), "render_code": render_code}
     return hashlib.sha256(json.dumps(design, sort_keys=True).encode()).hexdigest()
 
 
@@ -102,12 +135,16 @@ class Fingerprints:
     def __init__(self, definition: StudyDefinition, root: Path = REPO_ROOT):
         self.definition, self.root = definition, root
         self.code = code_fingerprint(root)
+        self.render_code = render_fingerprint(root)
         self._artefacts: dict[str, str] = {}
 
     def __call__(self, spec: ClipSpec) -> str:
         if spec.planner not in self._artefacts:
             self._artefacts[spec.planner] = artefact_fingerprint(spec.planner)
         return motion_fingerprint(spec, self.definition, self.code, self._artefacts[spec.planner])
+
+    def render_key(self, spec: ClipSpec) -> str:
+        return render_key(spec, self.definition, self.render_code)
 
 
 def load_manifest(folder: Path) -> dict[str, Any]:
@@ -149,20 +186,72 @@ def copy_shipped(writer: CatalogueWriter, specs: list[ClipSpec], folder: Path) -
         if not writer.judge(spec, check):
             writer.finished(check.line() + " (shipped, refused)")
             continue
-        rows = []
-        for assignment in pipeline.COLOR_ASSIGNMENTS:
-            colors = writer.colors(spec, assignment)
-            clip_id, path = writer.new_file()
-            shutil.copyfile(folder / entry["files"][f"goal_{colors['goal']}"], path)
-            rows.append(dict(id=clip_id, filename=path.name, color_assignment=assignment, goal_color=colors["goal"],
-                             distraction_color=colors["distraction"], duration=entry["duration"],
-                             frames=entry["frames"], fps=entry["fps"], width=entry["width"], height=entry["height"],
-                             planner_success=entry["planner_success"]))
         trajectory = folder / entry["trajectory"] if entry.get("trajectory") else None
-        writer.register(spec, rows, Trajectory.load(trajectory) if trajectory and trajectory.exists() else None)
-        writer.report.shipped += [row["id"] for row in rows]
+        _copy_entry(writer, spec, folder, entry, Trajectory.load(trajectory) if trajectory and trajectory.exists() else None)
         writer.finished(check.line() + " (shipped)")
     return remaining
+
+
+def _copy_entry(writer: CatalogueWriter, spec: ClipSpec, folder: Path, entry: dict[str, Any],
+                motion: Trajectory | None) -> None:
+    """Register a shipped motion's clips in ``writer``'s catalogue with ``motion``: copied under
+    fresh opaque ids, each colour assignment's file chosen by the deployment's colours."""
+    from study import clip_pipeline as pipeline
+
+    rows = []
+    for assignment in pipeline.COLOR_ASSIGNMENTS:
+        colors = writer.colors(spec, assignment)
+        clip_id, path = writer.new_file()
+        shutil.copyfile(folder / entry["files"][f"goal_{colors['goal']}"], path)
+        rows.append(dict(id=clip_id, filename=path.name, color_assignment=assignment, goal_color=colors["goal"],
+                         distraction_color=colors["distraction"], duration=entry["duration"],
+                         frames=entry["frames"], fps=entry["fps"], width=entry["width"], height=entry["height"],
+                         planner_success=entry["planner_success"]))
+    writer.register(spec, rows, motion)
+    writer.report.shipped += [row["id"] for row in rows]
+
+
+def same_motion(a: Trajectory, b: Trajectory) -> bool:
+    """Whether two trajectories are one motion sample for sample (all a clip shows of them)."""
+    import numpy as np
+
+    arrays = ("times", "joints", "tip_positions", "tip_orientations")
+    return (a.planner == b.planner and a.success == b.success and a.scenario.to_dict() == b.scenario.to_dict()
+            and all(np.array_equal(getattr(a, name), getattr(b, name)) for name in arrays))
+
+
+class ShippedReuse:
+    """Shipped motions whose fingerprint no longer matches but whose clips still hold. The
+    renderer calls it with each motion it has planned, timed and gap-checked; where the shipped
+    entry with the same ``render_key`` holds this very motion (``same_motion``) and both its
+    shipped check and today's gap check pass, the shipped clips are registered with the motion
+    planned now (True) and nothing is rendered. Entries shipped before ``render_key`` never match."""
+
+    def __init__(self, folder: Path, definition: StudyDefinition, root: Path = REPO_ROOT):
+        self.folder, self.definition = Path(folder), definition
+        self.render_code = render_fingerprint(root)
+        self.entries = {entry["render_key"]: entry for entry in load_manifest(self.folder).values()
+                        if entry.get("render_key") and entry.get("trajectory")}
+
+    def __call__(self, writer: CatalogueWriter, spec: ClipSpec, motion: Trajectory, check: ClipCheck) -> bool:
+        from robot.trajectory import Trajectory
+        from study import clip_pipeline as pipeline
+
+        entry = self.entries.get(render_key(spec, self.definition, self.render_code))
+        shipped_check = (entry or {}).get("check") or {"failures": ["no check shipped"]}
+        if entry is None or shipped_check.get("failures") or not check.passed:
+            return False
+        if not same_motion(Trajectory.load(self.folder / entry["trajectory"]), motion):
+            return False
+        # Visibility as shipped (the same motion through the same renderer); the gap as computed now.
+        visibility = {key: shipped_check[key] for key in ("visible_fraction", "hidden_at", "checked_until")
+                      if key in shipped_check}
+        reused = pipeline.ClipCheck(**visibility, label=spec.label, motion_key=spec.motion_key,
+                                    legibility_gap=check.legibility_gap)
+        writer.judge(spec, reused)
+        _copy_entry(writer, spec, self.folder, entry, motion)
+        writer.finished(reused.line() + " (shipped: planned again, the same motion)")
+        return True
 
 
 def _build_fingerprint(definition: StudyDefinition) -> str:
@@ -176,9 +265,11 @@ def _build_fingerprint(definition: StudyDefinition) -> str:
 
 
 def ship(definition: StudyDefinition, out_dir: Path = SHIPPED_CLIPS_DIR, workers: int | None = None,
-         work_dir: Path | None = None) -> Path:
-    """Render every clip of ``definition`` and write them with their manifest to
-    ``out_dir/<slug>/`` (replacing what was there). The build happens in ``work_dir`` (default:
+         work_dir: Path | None = None, fresh: bool = False) -> Path:
+    """Build every clip of ``definition`` and write them with their manifest to
+    ``out_dir/<slug>/`` (replacing what was there). What is shipped there already and still
+    holds is copied (the same fingerprint, or the same motion planned again: ``ShippedReuse``),
+    the rest rendered; ``fresh`` renders everything. The build happens in ``work_dir`` (default:
     a temporary folder), so an interrupted run with a work folder resumes where it stopped; a
     work folder left by other code or artefacts is started afresh. A motion that fails its
     checks is shipped with its failures (a deployment's build refuses it unless allowed)."""
@@ -200,7 +291,8 @@ def ship(definition: StudyDefinition, out_dir: Path = SHIPPED_CLIPS_DIR, workers
         stamp.write_text(expected)
         engine = make_engine(f"sqlite:///{work / 'ship.db'}")
         report, motion_report = build_catalogue_with_motions(
-            engine, definition, work / "clips", shipped_dir=None, workers=workers, allow_weak=True,
+            engine, definition, work / "clips", shipped_dir=None if fresh else Path(out_dir), workers=workers,
+            allow_weak=True,
             on_progress=lambda done, total, text: print(text, flush=True))
         engine.dispose()
         if report.missing:
@@ -227,7 +319,7 @@ def ship(definition: StudyDefinition, out_dir: Path = SHIPPED_CLIPS_DIR, workers
                 "files": {}, "duration": clip.duration, "frames": clip.frames, "fps": clip.fps,
                 "width": clip.width, "height": clip.height, "media_type": clip.media_type,
                 "planner_success": clip.planner_success, "timing": clip.timing,
-                "check": stored.get(spec.motion_key)})
+                "check": stored.get(spec.motion_key), "render_key": fingerprints.render_key(spec)})
             if "trajectory" not in entry:
                 entry["trajectory"] = copy_motion(work / "clips", clip, staging / f"motion-{clip.motion_id}").name
             name = f"{clip.id}.{definition.render.format}"
@@ -246,17 +338,19 @@ def ship(definition: StudyDefinition, out_dir: Path = SHIPPED_CLIPS_DIR, workers
 def main(argv: list[str] | None = None) -> None:
     from study.definition import STUDY_FILES_DIR, load_study
 
-    parser = argparse.ArgumentParser(description="Render the studies' clips afresh and ship them under data/shipped_clips/.")
+    parser = argparse.ArgumentParser(description="Build the studies' clips and ship them under data/shipped_clips/ "
+                                                 "(what is shipped and still holds is copied, the rest rendered).")
     parser.add_argument("--study", type=Path, action="append", default=None,
                         help="study file (repeat; default: every shipped study, study/*.toml: the paper's study under "
                              "native and under equal timing, so that `legible reproduce` renders neither)")
     parser.add_argument("--workers", type=int, default=None, help="render processes (default: one per core)")
     parser.add_argument("--work-dir", type=Path, default=REPO_ROOT / "data" / "runtime" / "ship",
                         help="where the builds happen, one folder per study (an interrupted run resumes there)")
+    parser.add_argument("--fresh", action="store_true", help="render every clip, copying nothing shipped")
     args = parser.parse_args(argv)
     for path in args.study or sorted(STUDY_FILES_DIR.glob("*.toml")):
         definition = load_study(path)
-        target = ship(definition, workers=args.workers, work_dir=args.work_dir / definition.slug)
+        target = ship(definition, workers=args.workers, work_dir=args.work_dir / definition.slug, fresh=args.fresh)
         size = sum(p.stat().st_size for p in target.iterdir())
         print(f"shipped {len(list(target.glob('*.mp4')) + list(target.glob('*.webm')))} clips and "
               f"{len(list(target.glob('motion-*.npz')))} trajectories ({size / 1e6:.1f} MB) to {target}")

@@ -2,6 +2,7 @@
 code renders its clips again, and the committed clips match the default study as it is now."""
 
 import json
+from pathlib import Path
 
 import pytest
 from sqlmodel import Session, select
@@ -12,6 +13,7 @@ from planners.demos import DEFAULT_DEMOS_DIR
 from planners.sac import DEFAULT_POLICY, RUN_CONFIG
 from planners.sac_variants import RLMixLegiblePlanner, SACLegiblePlanner
 from planners.straight import StraightPlanner
+from study import clip_rendering, shipped_clips
 from study.catalogue import build_catalogue
 from study.clip_pipeline import assignment_colors
 from study.clip_specs import clip_specs
@@ -20,6 +22,8 @@ from study.definition import load_study
 from study.models import Clip
 from study.shipped_clips import (
     MANIFEST,
+    RENDER_SOURCES,
+    REPO_ROOT,
     SHIPPED_CLIPS_DIR,
     Fingerprints,
     artefact_fingerprint,
@@ -71,13 +75,20 @@ def test_a_fresh_build_copies_the_shipped_clips_under_new_ids(tiny):
         assert clip.duration == pytest.approx(study.clip_seconds)
 
 
-def test_a_retrained_planner_renders_its_clips_again(tiny):
+def test_a_retrained_planner_renders_the_motions_it_changed_again(tiny):
     study, _, artefact, tmp_path = tiny
     artefact.write_bytes(b"trained weights, version 2")
     engine = make_engine(f"sqlite:///{tmp_path / 'fresh.db'}")
-    report = build_catalogue(engine, study, tmp_path / "clips", color_secret="deployment",
-                             shipped_dir=tmp_path / "shipped", workers=1)
+    report = build_catalogue(engine, study, tmp_path / "clips", planners={"straight": Nudged()},
+                             color_secret="deployment", shipped_dir=tmp_path / "shipped", workers=1)
     assert report.shipped == [] and len(report.built) == 2
+    engine.dispose()
+    # Retrained, yet planning the very motion it shipped: its clips are copied.
+    engine = make_engine(f"sqlite:///{tmp_path / 'same.db'}")
+    report = build_catalogue(engine, study, tmp_path / "same", color_secret="deployment",
+                             shipped_dir=tmp_path / "shipped", workers=1)
+    assert len(report.shipped) == 2
+    engine.dispose()
 
 
 def test_the_fingerprint_follows_the_artefacts_each_planner_loads(tmp_path, monkeypatch):
@@ -162,3 +173,107 @@ def test_shipped_motions_travel_with_their_clips(tiny):
     np.testing.assert_allclose(again.tip_positions, shipped.tip_positions)
     assert "planned_again" in again.metadata
     engine.dispose()
+
+
+class Nudged:
+    """The straight reach with every joint a micro-radian off: another motion, however close."""
+
+    name = "straight"
+
+    def plan(self, scenario):
+        from planners.base import make_planner
+
+        trajectory = make_planner("straight").plan(scenario)
+        trajectory.joints = trajectory.joints + 1e-6
+        return trajectory
+
+
+def _no_rendering(jobs, workers, on_done):
+    """Stands in for the render pool where nothing may be rendered (the jobs are still drawn,
+    so every motion is planned and offered for reuse)."""
+    assert list(jobs) == [], "a motion was rendered again"
+
+
+def _edited_code(monkeypatch, renderer: bool = False):
+    """As if a file under robot/ or planners/ had been edited (and, with ``renderer``, one the
+    renderer is made of)."""
+    monkeypatch.setattr(shipped_clips, "code_fingerprint", lambda root=REPO_ROOT: "planners/compare.py edited")
+    if renderer:
+        monkeypatch.setattr(shipped_clips, "render_fingerprint", lambda root=REPO_ROOT: "robot/render.py edited")
+
+
+def test_changed_code_that_plans_the_same_motion_copies_the_shipped_clips(tiny, monkeypatch):
+    study, out, _, tmp_path = tiny
+    (spec,) = clip_specs(study)
+    (entry,) = json.loads((out / MANIFEST).read_text())["motions"].values()
+    assert entry["render_key"] == Fingerprints(study).render_key(spec)
+    _edited_code(monkeypatch)
+    assert Fingerprints(study)(spec) not in load_manifest(out)  # stale by its fingerprint
+    monkeypatch.setattr(clip_rendering, "render_all", _no_rendering)
+    engine = make_engine(f"sqlite:///{tmp_path / 'fresh.db'}")
+    report = build_catalogue(engine, study, tmp_path / "clips", color_secret="deployment",
+                             shipped_dir=tmp_path / "shipped", workers=1)
+    assert len(report.shipped) == 2 and sorted(report.built) == sorted(report.shipped) and not report.refused
+    (check,) = report.checks
+    assert check.passed and check.legibility_gap == pytest.approx(entry["check"]["legibility_gap"])
+    assert check.visible_fraction == entry["check"]["visible_fraction"]
+    with Session(engine) as session:
+        clips = list(session.exec(select(Clip)))
+    for clip in clips:
+        assert (tmp_path / "clips" / clip.filename).read_bytes() == (out / entry["files"][f"goal_{clip.goal_color}"]).read_bytes()
+    engine.dispose()
+
+
+def test_a_motion_that_changed_or_a_changed_renderer_renders_again(tiny, monkeypatch):
+    study, _, _, tmp_path = tiny
+    _edited_code(monkeypatch)
+    engine = make_engine(f"sqlite:///{tmp_path / 'nudged.db'}")
+    report = build_catalogue(engine, study, tmp_path / "nudged", planners={"straight": Nudged()},
+                             color_secret="deployment", shipped_dir=tmp_path / "shipped", workers=1)
+    assert report.shipped == [] and len(report.built) == 2
+    engine.dispose()
+    _edited_code(monkeypatch, renderer=True)
+    engine = make_engine(f"sqlite:///{tmp_path / 'renderer.db'}")
+    report = build_catalogue(engine, study, tmp_path / "renderer", color_secret="deployment",
+                             shipped_dir=tmp_path / "shipped", workers=1)
+    assert report.shipped == [] and len(report.built) == 2
+    engine.dispose()
+
+
+def test_shipping_again_after_an_edit_that_moves_nothing_renders_nothing(tiny, monkeypatch):
+    import hashlib
+
+    study, out, _, tmp_path = tiny
+    before = json.loads((out / MANIFEST).read_text())["motions"]
+    digests = sorted(hashlib.sha256(p.read_bytes()).hexdigest() for p in out.glob("*.mp4"))
+    _edited_code(monkeypatch)
+    monkeypatch.setattr(clip_rendering, "render_all", _no_rendering)
+    ship(study, tmp_path / "shipped", workers=1)
+    after = json.loads((out / MANIFEST).read_text())["motions"]
+    (spec,) = clip_specs(study)
+    assert list(after) == [Fingerprints(study)(spec)] and list(after) != list(before)
+    assert sorted(hashlib.sha256(p.read_bytes()).hexdigest() for p in out.glob("*.mp4")) == digests
+    with pytest.raises(AssertionError, match="rendered again"):  # and --fresh renders it all
+        ship(study, tmp_path / "shipped", workers=1, fresh=True)
+
+
+def test_the_renderer_is_made_of_the_render_sources_alone():
+    """RENDER_SOURCES must name every project module the renderer imports, or an edit to one
+    would leave reused clips that no longer match what rendering would make."""
+    import ast
+
+    names = {Path(entry).with_suffix("").as_posix().replace("/", ".") for entry in RENDER_SOURCES}
+    seen, todo = set(), ["robot.render_pool"]
+    while todo:
+        module = todo.pop()
+        if module in seen:
+            continue
+        seen.add(module)
+        tree = ast.parse((REPO_ROOT / (module.replace(".", "/") + ".py")).read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] in ("robot", "study"):
+                todo.append(node.module)
+            elif isinstance(node, ast.Import):
+                todo += [alias.name for alias in node.names if alias.name.split(".")[0] in ("robot", "study")]
+    assert seen <= names, f"the renderer imports {sorted(seen - names)}, which RENDER_SOURCES leaves out"
+    assert all((REPO_ROOT / entry).exists() for entry in RENDER_SOURCES)
