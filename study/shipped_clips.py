@@ -13,12 +13,13 @@ changed renderer changes the fingerprint, so its clips are rendered again instea
 stale; motions whose fingerprint still matches are copied under fresh opaque ids.
 
 A stale motion is planned again before it is rendered, and where the motion planned now is the
-shipped trajectory sample for sample, the renderer and what it draws are unchanged
-(``RENDER_SOURCES``: each entry's ``render_key``) and both the shipped check and the scene's
-legibility gap computed now pass, its shipped clips are what rendering would make: they are
-copied too (``ShippedReuse``). So an edit to code that moves no motion (an evaluation tool in
-``planners/``, a new reward option off by default) re-renders nothing, and a retrained policy
-re-renders only its own motions.
+shipped trajectory sample for sample (to rounding: ``SAME_MOTION_TOLERANCE``), the renderer and
+what it draws are unchanged (``RENDER_SOURCES``: each entry's ``render_key``) and both the
+shipped check and the scene's legibility gap computed now pass, its shipped clips are what
+rendering would make: they are copied too (``ShippedReuse``). So an edit to code that moves no
+motion (an evaluation tool in ``planners/``, a new reward option off by default) re-renders only
+the expert's motions (its optimiser's paths move by more than rounding), and a retrained policy
+re-renders only its own.
 
 The shipped files are public: whoever holds the repository can tell which shipped file shows
 which condition. A deployment that must rule that out renders its own clips
@@ -62,6 +63,11 @@ CODE_SUFFIXES = (".py", ".xml", ".stl", ".obj", ".png")
 # colours and the checks. ``tests/test_shipped_clips.py`` checks that the renderer imports nothing
 # of the project's beyond these. The scene's legibility gap, the clip's other check, is computed
 # again and compared instead.
+# The same motion planned twice differs by rounding: up to 3e-15 rad at a joint for the straight
+# reach, SAC, RL-Mix and BC in the default study, planned again in another process. The expert's
+# optimiser stops at a tolerance, so its paths move by up to 1.6e-4 rad (5e-5 m at the tool
+# tip), and its clips are rendered again.
+SAME_MOTION_TOLERANCE = 1e-9
 RENDER_SOURCES = ("robot/render.py", "robot/render_pool.py", "robot/clip_pixels.py", "robot/model.py",
                   "robot/assets", "robot/viewpoint.py", "robot/scenario.py", "robot/trajectory.py", "robot/files.py",
                   "study/clip_pipeline.py", "study/clip_rendering.py")
@@ -211,21 +217,24 @@ def _copy_entry(writer: CatalogueWriter, spec: ClipSpec, folder: Path, entry: di
     writer.report.shipped += [row["id"] for row in rows]
 
 
-def same_motion(a: Trajectory, b: Trajectory) -> bool:
-    """Whether two trajectories are one motion sample for sample (all a clip shows of them)."""
+def same_motion(a: Trajectory, b: Trajectory, tolerance: float = SAME_MOTION_TOLERANCE) -> bool:
+    """Whether two trajectories are one motion sample for sample, up to floating-point rounding
+    (``tolerance``, in s, rad, m and quaternion units): all a clip shows of them."""
     import numpy as np
 
     arrays = ("times", "joints", "tip_positions", "tip_orientations")
     return (a.planner == b.planner and a.success == b.success and a.scenario.to_dict() == b.scenario.to_dict()
-            and all(np.array_equal(getattr(a, name), getattr(b, name)) for name in arrays))
+            and all(getattr(a, name).shape == getattr(b, name).shape
+                    and np.allclose(getattr(a, name), getattr(b, name), rtol=0.0, atol=tolerance) for name in arrays))
 
 
 class ShippedReuse:
     """Shipped motions whose fingerprint no longer matches but whose clips still hold. The
     renderer calls it with each motion it has planned, timed and gap-checked; where the shipped
     entry with the same ``render_key`` holds this very motion (``same_motion``) and both its
-    shipped check and today's gap check pass, the shipped clips are registered with the motion
-    planned now (True) and nothing is rendered. Entries shipped before ``render_key`` never match."""
+    shipped check and today's gap check pass, the shipped clips are registered with the shipped
+    trajectory, the one they were rendered from (True), and nothing is rendered. Entries shipped
+    before ``render_key`` never match."""
 
     def __init__(self, folder: Path, definition: StudyDefinition, root: Path = REPO_ROOT):
         self.folder, self.definition = Path(folder), definition
@@ -241,7 +250,8 @@ class ShippedReuse:
         shipped_check = (entry or {}).get("check") or {"failures": ["no check shipped"]}
         if entry is None or shipped_check.get("failures") or not check.passed:
             return False
-        if not same_motion(Trajectory.load(self.folder / entry["trajectory"]), motion):
+        shipped = Trajectory.load(self.folder / entry["trajectory"])
+        if not same_motion(shipped, motion):
             return False
         # Visibility as shipped (the same motion through the same renderer); the gap as computed now.
         visibility = {key: shipped_check[key] for key in ("visible_fraction", "hidden_at", "checked_until")
@@ -249,7 +259,7 @@ class ShippedReuse:
         reused = pipeline.ClipCheck(**visibility, label=spec.label, motion_key=spec.motion_key,
                                     legibility_gap=check.legibility_gap)
         writer.judge(spec, reused)
-        _copy_entry(writer, spec, self.folder, entry, motion)
+        _copy_entry(writer, spec, self.folder, entry, shipped)
         writer.finished(reused.line() + " (shipped: planned again, the same motion)")
         return True
 

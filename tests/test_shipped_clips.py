@@ -176,15 +176,19 @@ def test_shipped_motions_travel_with_their_clips(tiny):
 
 
 class Nudged:
-    """The straight reach with every joint a micro-radian off: another motion, however close."""
+    """The straight reach with every joint ``offset`` radians off: a micro-radian makes another
+    motion, however close; 1e-13 is rounding (a policy's motion planned in another process)."""
 
     name = "straight"
+
+    def __init__(self, offset: float = 1e-6):
+        self.offset = offset
 
     def plan(self, scenario):
         from planners.base import make_planner
 
         trajectory = make_planner("straight").plan(scenario)
-        trajectory.joints = trajectory.joints + 1e-6
+        trajectory.joints = trajectory.joints + self.offset
         return trajectory
 
 
@@ -231,6 +235,11 @@ def test_a_motion_that_changed_or_a_changed_renderer_renders_again(tiny, monkeyp
     report = build_catalogue(engine, study, tmp_path / "nudged", planners={"straight": Nudged()},
                              color_secret="deployment", shipped_dir=tmp_path / "shipped", workers=1)
     assert report.shipped == [] and len(report.built) == 2
+    engine.dispose()
+    engine = make_engine(f"sqlite:///{tmp_path / 'rounded.db'}")
+    report = build_catalogue(engine, study, tmp_path / "rounded", planners={"straight": Nudged(1e-13)},
+                             color_secret="deployment", shipped_dir=tmp_path / "shipped", workers=1)
+    assert len(report.shipped) == 2
     engine.dispose()
     _edited_code(monkeypatch, renderer=True)
     engine = make_engine(f"sqlite:///{tmp_path / 'renderer.db'}")
