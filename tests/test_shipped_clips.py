@@ -75,20 +75,22 @@ def test_a_fresh_build_copies_the_shipped_clips_under_new_ids(tiny):
         assert clip.duration == pytest.approx(study.clip_seconds)
 
 
+def _fresh_build(study, tmp_path, name: str, planner=None):
+    """A deployment's first build (in ``tmp_path / name``) beside the tiny study's shipped clips."""
+    engine = make_engine(f"sqlite:///{tmp_path / name}.db")
+    report = build_catalogue(engine, study, tmp_path / name, planners=None if planner is None else {"straight": planner},
+                             color_secret="deployment", shipped_dir=tmp_path / "shipped", workers=1)
+    engine.dispose()
+    return report
+
+
 def test_a_retrained_planner_renders_the_motions_it_changed_again(tiny):
     study, _, artefact, tmp_path = tiny
     artefact.write_bytes(b"trained weights, version 2")
-    engine = make_engine(f"sqlite:///{tmp_path / 'fresh.db'}")
-    report = build_catalogue(engine, study, tmp_path / "clips", planners={"straight": Nudged()},
-                             color_secret="deployment", shipped_dir=tmp_path / "shipped", workers=1)
+    report = _fresh_build(study, tmp_path, "nudged", Nudged())
     assert report.shipped == [] and len(report.built) == 2
-    engine.dispose()
     # Retrained, yet planning the very motion it shipped: its clips are copied.
-    engine = make_engine(f"sqlite:///{tmp_path / 'same.db'}")
-    report = build_catalogue(engine, study, tmp_path / "same", color_secret="deployment",
-                             shipped_dir=tmp_path / "shipped", workers=1)
-    assert len(report.shipped) == 2
-    engine.dispose()
+    assert len(_fresh_build(study, tmp_path, "same").shipped) == 2
 
 
 def test_the_fingerprint_follows_the_artefacts_each_planner_loads(tmp_path, monkeypatch):
@@ -231,22 +233,12 @@ def test_changed_code_that_plans_the_same_motion_copies_the_shipped_clips(tiny, 
 def test_a_motion_that_changed_or_a_changed_renderer_renders_again(tiny, monkeypatch):
     study, _, _, tmp_path = tiny
     _edited_code(monkeypatch)
-    engine = make_engine(f"sqlite:///{tmp_path / 'nudged.db'}")
-    report = build_catalogue(engine, study, tmp_path / "nudged", planners={"straight": Nudged()},
-                             color_secret="deployment", shipped_dir=tmp_path / "shipped", workers=1)
+    report = _fresh_build(study, tmp_path, "nudged", Nudged())
     assert report.shipped == [] and len(report.built) == 2
-    engine.dispose()
-    engine = make_engine(f"sqlite:///{tmp_path / 'rounded.db'}")
-    report = build_catalogue(engine, study, tmp_path / "rounded", planners={"straight": Nudged(1e-13)},
-                             color_secret="deployment", shipped_dir=tmp_path / "shipped", workers=1)
-    assert len(report.shipped) == 2
-    engine.dispose()
+    assert len(_fresh_build(study, tmp_path, "rounded", Nudged(1e-13)).shipped) == 2
     _edited_code(monkeypatch, renderer=True)
-    engine = make_engine(f"sqlite:///{tmp_path / 'renderer.db'}")
-    report = build_catalogue(engine, study, tmp_path / "renderer", color_secret="deployment",
-                             shipped_dir=tmp_path / "shipped", workers=1)
+    report = _fresh_build(study, tmp_path, "renderer")
     assert report.shipped == [] and len(report.built) == 2
-    engine.dispose()
 
 
 def test_shipping_again_after_an_edit_that_moves_nothing_renders_nothing(tiny, monkeypatch):
