@@ -235,6 +235,10 @@ def train_sac_command(
         None, help="charge this much per metre the tool tip travels (robot.reward; 0 = off); with the cap and the "
                    "arc rule folder data/sac-legible-arc-capped-path/ (data/sac-legible-arc-capped-pull-path/ with "
                    "--goal-shaping-weight)"),
+    undiscounted_progress: bool = typer.Option(
+        False, help="pay the progress term's step k at gamma^-k, so that its return from the start is the path's "
+                    "progress integral whatever the policy's speed (robot.reward; needs --legibility-progress-weight "
+                    "and an --out)"),
     continuous_views: bool = typer.Option(False, help="train on viewpoints drawn over azimuth and elevation "
                                                       "(robot.viewpoint.ViewpointRange) instead of side and top"),
     demos: Path | None = typer.Option(
@@ -268,7 +272,8 @@ def train_sac_command(
             raise ValueError("--legibility-progress-rule needs --legibility-progress-weight (the term is off without it)")
         reward_options = _given(legibility_weight=legibility_weight, legibility_progress_weight=legibility_progress_weight,
                                 legibility_progress_rule=legibility_progress_rule, goal_distance_cap=goal_distance_cap,
-                                goal_shaping_weight=goal_shaping_weight, path_length_weight=path_length_weight)
+                                goal_shaping_weight=goal_shaping_weight, path_length_weight=path_length_weight,
+                                progress_discount_compensation=undiscounted_progress or None)
         if reward_options:
             env_options["reward"] = RewardConfig(**reward_options, **_given(shaping_discount=gamma))
         if continuous_views:

@@ -107,6 +107,10 @@ class SACConfig:
             # Only the learner's own discount makes the shaping's sum telescope (robot.reward).
             raise ValueError(f"the capped goal term's shaping_discount ({reward.shaping_discount}) must equal "
                              f"gamma ({self.gamma})")
+        if reward.progress_discount_compensation and not math.isclose(reward.shaping_discount, self.gamma):
+            # Only the learner's own discount is undone by paying step k at shaping_discount^-k.
+            raise ValueError(f"the progress term's discount compensation uses shaping_discount "
+                             f"({reward.shaping_discount}); it must equal gamma ({self.gamma})")
 
 
 def _configure_torch(threads: int) -> None:

@@ -59,6 +59,8 @@ def run_kind(env: EnvConfig) -> str:
         kind += "-goal-cap" if env.reward.goal_shaping_weight == 1.0 else "-goal-cap-pull"
     if env.reward.path_length_weight:
         kind += "-path"
+    if env.reward.progress_discount_compensation:
+        kind += "-undiscounted"
     if env.sampling.viewpoint_range is not None:
         kind = "continuous" if kind == "v1" else f"continuous-{kind}"
     if kind not in RUN_FOLDERS:
@@ -83,6 +85,8 @@ def describe_training(env: EnvConfig, settings: dict[str, Any] | None = None) ->
             words += f" x{reward.goal_shaping_weight:g}"
     if reward.path_length_weight:
         words += f", path cost {reward.path_length_weight:g}/m"
+    if reward.progress_discount_compensation:
+        words += ", progress term undiscounted"
     if env.sampling.viewpoint_range is not None:
         words += ", continuous viewpoints"
     settings = settings or {}
@@ -152,8 +156,13 @@ TRAINING_KEYS = ("gamma", "learning_rate", "batch_size", "buffer_size", "tau", "
 # 0.99 lost their precision within 15K steps, with or without fitting the critics first.)
 START_FROM_KEYS = ("learning_rate", "gamma")
 # The env field that follows the learner's gamma (the CLI sets it so); it changes no reward while
-# the goal term is uncapped.
+# the goal term is uncapped and the progress term's discount uncompensated.
 GAMMA_FOLLOWER = "reward.shaping_discount"
+
+
+def _reward_discounts(env: EnvConfig) -> bool:
+    """Whether the reward itself uses the learner's gamma (``GAMMA_FOLLOWER``)."""
+    return env.reward.goal_distance_cap is not None or env.reward.progress_discount_compensation
 
 
 def check_run_folder(env: EnvConfig, folder: str | Path, resume: bool, training: dict[str, Any] | None = None) -> None:
@@ -209,11 +218,12 @@ def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config
                              "with cannot be checked, so a run cannot start from it")
     kept = {key: getattr(config, key) for key in TRAINING_KEYS if key not in START_FROM_KEYS}
     differing = run_differences(config.env, source, kept)
-    if config.env.reward.goal_distance_cap is None:
+    if not _reward_discounts(config.env):
         differing = [name for name in differing if name != GAMMA_FOLLOWER]
     elif not _same(float(recorded_settings(source).get("gamma", config.gamma)), float(config.gamma)):
-        raise RunFolderError(f"{source}'s rewards were shaped with its own gamma (the capped goal term's shaping "
-                             "discounts): a run started from it cannot change gamma")
+        raise RunFolderError(f"{source}'s rewards were computed with its own gamma (the capped goal term's shaping, "
+                             "or the progress term's compensation, discounts): a run started from it cannot change "
+                             "gamma")
     if differing:
         raise RunFolderError(f"{source} was trained on another env or with other settings ({', '.join(differing)} "
                              f"differ); a run started from it keeps all but {', '.join(START_FROM_KEYS)}: give "

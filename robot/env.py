@@ -65,7 +65,10 @@ progress is weighted as legibility under equal timing weights it (early progress
 the belief, taken as linear over the step, is integrated against that weight; ``"end"`` is the
 first rule (the belief at the step's end, progress weighted uniformly), kept for its runs;
 ``"arc"`` measures the progress along the path travelled (s / (s + d_goal)), as equal timing
-times it, instead of by the goal distance.
+times it, instead of by the goal distance. With ``RewardConfig.progress_discount_compensation``
+(off by default) the term pays the episode's step k (from 0) times gamma^-k
+(``info["progress_compensation"]``), so that the learner's discount does not weigh the path's
+early progress above its later progress.
 
 Episodes are truncated after ``max_steps``; with ``terminate_on_success`` they end on success.
 
@@ -382,7 +385,7 @@ class LegibleReachEnv(gym.Env):
             self._best_remaining, self._last_belief = best, belief
         info = reward_from_quantities(d_goal, math.hypot(offset[0], offset[1]),
                                       rotation_angle(quat, self._goal_quat), float(tip[2]), reward, belief, progress,
-                                      paid, self._last_d_goal, step_travel)
+                                      paid, self._last_d_goal, step_travel, max(self._steps - 1, 0))
         self._last_d_goal = d_goal
         info["is_success"] = d_goal <= self.config.success_tolerance
         info["is_success_10cm"] = d_goal <= self.config.paper_success_tolerance

@@ -71,6 +71,20 @@ every state's value by Phi and changes no action's worth against another; what p
 is then a1 * c a step, against Eq. 1's a1 * d_goal. The option is kept for that record, not as a
 remedy.
 
+The progress term's sum over an episode is a function of the path, but the learner discounts it:
+step k's payment counts gamma^k in the return from the start, so under Table I's gamma 0.95 the
+progress a fast policy makes in its first few steps is worth almost twice what it makes ten steps
+later, where the legibility score weighs the path by its equal-timing time law and not by the
+seconds the policy took (``bench/bench_belief_profile.py`` measured ``sac-arc-w300-demos`` ahead
+of the expert's belief early and behind it over the middle of the path). With
+``progress_discount_compensation`` (off by default) the term pays step k at
+
+    r_prog_k * gamma^-k,     gamma = ``shaping_discount`` (the learner's, as ``SACConfig`` checks)
+
+so that its discounted sum from the start is the undiscounted one, W times the path's progress
+integral, whatever the policy's speed (``info["progress_compensation"]`` is the factor). The
+observation has no clock; the factor is a function of the step, not of the state.
+
 A fourth option charges the path itself (``path_length_weight``, 0 by default: off):
 
     r_path = -w_path * |tip' - tip|                                        (every step)
@@ -112,6 +126,9 @@ class RewardConfig:
     shaping_discount: float = 0.95  # gamma of r_goal_shaping: the learner's (Table I's 0.95)
     goal_shaping_weight: float = 1.0  # k of r_goal_shaping: its pull, k * a1 per metre
     path_length_weight: float = 0.0  # beyond the paper; w_path of r_path, per metre the tool tip travels (0 = off)
+    # beyond the paper; pay the progress term's step k at shaping_discount^-k (its return then
+    # undiscounted from the start)
+    progress_discount_compensation: bool = False
 
     def __post_init__(self) -> None:
         if self.legibility_weight < 0 or self.legibility_progress_weight < 0:
@@ -131,6 +148,9 @@ class RewardConfig:
             raise ValueError("goal_shaping_weight scales the capped goal term's shaping: it needs goal_distance_cap")
         if not self.path_length_weight >= 0:
             raise ValueError(f"path_length_weight must be >= 0 per metre (0 = off), got {self.path_length_weight}")
+        if self.progress_discount_compensation and not self.legibility_progress_weight:
+            raise ValueError("progress_discount_compensation compensates the progress term's discount: it needs "
+                             "legibility_progress_weight")
 
     @property
     def needs_goal_belief(self) -> bool:
@@ -222,15 +242,19 @@ def indicator_penalty(x: float, threshold: float) -> float:
 def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, height: float,
                            config: RewardConfig = RewardConfig(), goal_belief: float | None = None,
                            progress: float | None = None, progress_belief: float | None = None,
-                           previous_d_goal: float | None = None, step_travel: float | None = None) -> dict[str, float]:
+                           previous_d_goal: float | None = None, step_travel: float | None = None,
+                           step: int | None = None) -> dict[str, float]:
     """Eq. 1 from its four raw quantities (the env computes them once per step and shares
     them with the observation), plus the legibility terms from the observer's ``goal_belief``
     when their weights are set; ``progress`` is the progress measure this step makes and
     ``progress_belief`` the belief it is paid at (``progress_payment``; ``goal_belief`` if None).
     With ``goal_distance_cap`` set, the goal term is capped and shaped from ``previous_d_goal``,
     the distance before the step; with ``path_length_weight`` set, the path term charges
-    ``step_travel``, the distance the tool tip moved in the step."""
+    ``step_travel``, the distance the tool tip moved in the step; with
+    ``progress_discount_compensation``, ``step`` (0 for the episode's first) sets the progress
+    term's factor gamma^-step."""
     cap = config.goal_distance_cap
+    extra: dict[str, float] = {}
     reward_goal = -config.goal_weight * (d_goal if cap is None else min(d_goal, cap))
     reward_distraction = config.distraction_weight * indicator_penalty(d_distract, config.distraction_radius)
     reward_rotation = -config.rotation_weight * e_rot
@@ -260,11 +284,18 @@ def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, heigh
         if progress < 0:
             raise ValueError(f"a step's progress cannot be negative, got {progress}")
         paid = goal_belief if progress_belief is None else progress_belief
-        terms["reward_legibility_progress"] = config.legibility_progress_weight * (paid - 0.5) * progress
+        factor = 1.0
+        if config.progress_discount_compensation:
+            if step is None or step < 0:
+                raise ValueError(f"the progress term's discount compensation needs the step's index, got {step}")
+            factor = config.shaping_discount ** -step
+            extra["progress_compensation"] = factor
+        terms["reward_legibility_progress"] = config.legibility_progress_weight * (paid - 0.5) * progress * factor
     return {
         **terms,
         "reward": sum(terms.values()),
         "d_goal": d_goal, "d_distract": d_distract, "e_rot": e_rot, "tip_height": height,
         **({"goal_belief": goal_belief} if goal_belief is not None else {}),
         **({"progress": progress} if progress is not None else {}),
+        **extra,
     }
