@@ -58,16 +58,16 @@ WORK_FORMAT = "clips-with-motions/1"
 # planners' code and the pipeline that times, colours and checks the clips.
 CODE_SOURCES = ("robot", "planners", "study/clip_pipeline.py")
 CODE_SUFFIXES = (".py", ".xml", ".stl", ".obj", ".png")
-# What turns a timed motion into a clip's pixels and its visibility check: the renderer and the
-# colour detection, the robot model and scene it draws, the camera, the trajectory format, the
-# colours and the checks. ``tests/test_shipped_clips.py`` checks that the renderer imports nothing
-# of the project's beyond these. The scene's legibility gap, the clip's other check, is computed
-# again and compared instead.
 # The same motion planned twice differs by rounding: up to 3e-15 rad at a joint for the straight
 # reach, SAC, RL-Mix and BC in the default study, planned again in another process. The expert's
 # optimiser stops at a tolerance, so its paths move by up to 1.6e-4 rad (5e-5 m at the tool
 # tip), and its clips are rendered again.
 SAME_MOTION_TOLERANCE = 1e-9
+# What turns a timed motion into a clip's pixels and its visibility check: the renderer and the
+# colour detection, the robot model and scene it draws, the camera, the trajectory format, the
+# colours and the checks. ``tests/test_shipped_clips.py`` checks that the renderer imports nothing
+# of the project's beyond these. The scene's legibility gap, the clip's other check, is computed
+# again and compared instead.
 RENDER_SOURCES = ("robot/render.py", "robot/render_pool.py", "robot/clip_pixels.py", "robot/model.py",
                   "robot/assets", "robot/viewpoint.py", "robot/scenario.py", "robot/trajectory.py", "robot/files.py",
                   "study/clip_pipeline.py", "study/clip_rendering.py")
