@@ -239,6 +239,8 @@ def train_sac_command(
         False, help="pay the progress term's step k at gamma^-k, so that its return from the start is the path's "
                     "progress integral whatever the policy's speed (robot.reward; needs --legibility-progress-weight "
                     "and an --out)"),
+    undiscounted_progress_steps: int | None = typer.Option(
+        None, help="with --undiscounted-progress: compensate the discount over the first N steps only (gamma^-min(k, N))"),
     continuous_views: bool = typer.Option(False, help="train on viewpoints drawn over azimuth and elevation "
                                                       "(robot.viewpoint.ViewpointRange) instead of side and top"),
     demos: Path | None = typer.Option(
@@ -273,7 +275,8 @@ def train_sac_command(
         reward_options = _given(legibility_weight=legibility_weight, legibility_progress_weight=legibility_progress_weight,
                                 legibility_progress_rule=legibility_progress_rule, goal_distance_cap=goal_distance_cap,
                                 goal_shaping_weight=goal_shaping_weight, path_length_weight=path_length_weight,
-                                progress_discount_compensation=undiscounted_progress or None)
+                                progress_discount_compensation=undiscounted_progress or None,
+                                progress_compensation_steps=undiscounted_progress_steps)
         if reward_options:
             env_options["reward"] = RewardConfig(**reward_options, **_given(shaping_discount=gamma))
         if continuous_views:

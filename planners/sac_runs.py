@@ -87,6 +87,8 @@ def describe_training(env: EnvConfig, settings: dict[str, Any] | None = None) ->
         words += f", path cost {reward.path_length_weight:g}/m"
     if reward.progress_discount_compensation:
         words += ", progress term undiscounted"
+        if reward.progress_compensation_steps is not None:
+            words += f" over its first {reward.progress_compensation_steps} steps"
     if env.sampling.viewpoint_range is not None:
         words += ", continuous viewpoints"
     settings = settings or {}

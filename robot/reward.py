@@ -83,7 +83,13 @@ of the expert's belief early and behind it over the middle of the path). With
 
 so that its discounted sum from the start is the undiscounted one, W times the path's progress
 integral, whatever the policy's speed (``info["progress_compensation"]`` is the factor). The
-observation has no clock; the factor is a function of the step, not of the state.
+observation has no clock; the factor is a function of the step, not of the state. Uncapped, the
+factor reaches 0.95^-60 = 22 by the expert's arrival and 169 at the episode's end, so progress an
+exploring policy makes late is paid tens of times over (measured: the run learned to reach far
+more slowly, 10% within 2 cm at 30K against 50-60%); ``progress_compensation_steps`` = N
+compensates the first N steps only (gamma^-min(k, N)): over a fast policy's whole motion (it
+arrives in about 17 steps) the term is undiscounted, and beyond it discounted as before, by at
+most gamma^-N more.
 
 A fourth option charges the path itself (``path_length_weight``, 0 by default: off):
 
@@ -129,6 +135,7 @@ class RewardConfig:
     # beyond the paper; pay the progress term's step k at shaping_discount^-k (its return then
     # undiscounted from the start)
     progress_discount_compensation: bool = False
+    progress_compensation_steps: int | None = None  # compensate the first N steps only (None: every step)
 
     def __post_init__(self) -> None:
         if self.legibility_weight < 0 or self.legibility_progress_weight < 0:
@@ -151,6 +158,11 @@ class RewardConfig:
         if self.progress_discount_compensation and not self.legibility_progress_weight:
             raise ValueError("progress_discount_compensation compensates the progress term's discount: it needs "
                              "legibility_progress_weight")
+        if self.progress_compensation_steps is not None and (
+                not self.progress_discount_compensation or self.progress_compensation_steps < 1):
+            raise ValueError("progress_compensation_steps caps the progress term's discount compensation: it needs "
+                             f"progress_discount_compensation and a positive number of steps, got "
+                             f"{self.progress_compensation_steps}")
 
     @property
     def needs_goal_belief(self) -> bool:
@@ -288,7 +300,8 @@ def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, heigh
         if config.progress_discount_compensation:
             if step is None or step < 0:
                 raise ValueError(f"the progress term's discount compensation needs the step's index, got {step}")
-            factor = config.shaping_discount ** -step
+            capped = step if config.progress_compensation_steps is None else min(step, config.progress_compensation_steps)
+            factor = config.shaping_discount ** -capped
             extra["progress_compensation"] = factor
         terms["reward_legibility_progress"] = config.legibility_progress_weight * (paid - 0.5) * progress * factor
     return {

@@ -17,9 +17,9 @@ shipped trajectory sample for sample (to rounding: ``SAME_MOTION_TOLERANCE``), t
 what it draws are unchanged (``RENDER_SOURCES``: each entry's ``render_key``) and both the
 shipped check and the scene's legibility gap computed now pass, its shipped clips are what
 rendering would make: they are copied too (``ShippedReuse``). So an edit to code that moves no
-motion (an evaluation tool in ``planners/``, a new reward option off by default) re-renders only
-the expert's motions (its optimiser's paths move by more than rounding), and a retrained policy
-re-renders only its own.
+motion (an evaluation tool in ``planners/``, a new reward option off by default) re-renders
+nothing on the machine that shipped the clips, and on another only the expert's motions (its
+optimiser amplifies the rounding), and a retrained policy re-renders only its own.
 
 The shipped files are public: whoever holds the repository can tell which shipped file shows
 which condition. A deployment that must rule that out renders its own clips
@@ -59,9 +59,10 @@ WORK_FORMAT = "clips-with-motions/1"
 CODE_SOURCES = ("robot", "planners", "study/clip_pipeline.py")
 CODE_SUFFIXES = (".py", ".xml", ".stl", ".obj", ".png")
 # The same motion planned twice differs by rounding: up to 3e-15 rad at a joint for the straight
-# reach, SAC, RL-Mix and BC in the default study, planned again in another process. The expert's
-# optimiser stops at a tolerance, so its paths move by up to 1.6e-4 rad (5e-5 m at the tool
-# tip), and its clips are rendered again.
+# reach, SAC, RL-Mix and BC in the default study, planned on another machine (session 17 against
+# session 16's clips). The expert's optimiser turns that rounding into paths up to 1.6e-4 rad
+# (5e-5 m at the tool tip) apart, so its clips are rendered again there; planned again on the
+# machine that shipped them, its motions were the same within this tolerance too.
 SAME_MOTION_TOLERANCE = 1e-9
 # What turns a timed motion into a clip's pixels and its visibility check: the renderer and the
 # colour detection, the robot model and scene it draws, the camera, the trajectory format, the

@@ -47,6 +47,20 @@ def test_the_discounted_return_of_the_compensated_term_is_the_undiscounted_integ
     assert "progress_compensation" not in plain[0]
 
 
+def test_a_capped_compensation_undiscounts_the_first_steps_only():
+    capped = _progress_payments(RewardConfig(legibility_progress_weight=300.0, legibility_progress_rule="arc",
+                                             progress_discount_compensation=True, progress_compensation_steps=25))
+    factors = np.array([info["progress_compensation"] for info in capped])
+    np.testing.assert_allclose(factors, 0.95 ** -np.minimum(np.arange(100.0), 25))
+    with pytest.raises(ValueError, match="positive number of steps"):
+        RewardConfig(legibility_progress_weight=300.0, progress_discount_compensation=True, progress_compensation_steps=0)
+    with pytest.raises(ValueError, match="needs progress_discount_compensation"):
+        RewardConfig(legibility_progress_weight=300.0, progress_compensation_steps=25)
+    env = EnvConfig(reward=RewardConfig(legibility_progress_weight=300.0, progress_discount_compensation=True,
+                                        progress_compensation_steps=25))
+    assert describe_training(env).endswith("progress term undiscounted over its first 25 steps")
+
+
 def test_the_compensation_needs_the_progress_term_and_the_learners_gamma():
     with pytest.raises(ValueError, match="needs legibility_progress_weight"):
         RewardConfig(progress_discount_compensation=True)
