@@ -103,14 +103,13 @@ class SACConfig:
         if not 0.0 <= self.demo_fraction < 1.0:
             raise ValueError(f"demo_fraction must lie in [0, 1), got {self.demo_fraction}")
         reward = self.env.reward
-        if reward.goal_distance_cap is not None and not math.isclose(reward.shaping_discount, self.gamma):
-            # Only the learner's own discount makes the shaping's sum telescope (robot.reward).
-            raise ValueError(f"the capped goal term's shaping_discount ({reward.shaping_discount}) must equal "
+        if reward.discounts_with_learner and not math.isclose(reward.shaping_discount, self.gamma):
+            # Only the learner's own discount makes the shaping's sum telescope, or is undone by
+            # paying step k at shaping_discount^-k (robot.reward).
+            user = ("the capped goal term's shaping" if reward.goal_distance_cap is not None
+                    else "the progress term's discount compensation")
+            raise ValueError(f"{user} uses shaping_discount ({reward.shaping_discount}); it must equal "
                              f"gamma ({self.gamma})")
-        if reward.progress_discount_compensation and not math.isclose(reward.shaping_discount, self.gamma):
-            # Only the learner's own discount is undone by paying step k at shaping_discount^-k.
-            raise ValueError(f"the progress term's discount compensation uses shaping_discount "
-                             f"({reward.shaping_discount}); it must equal gamma ({self.gamma})")
 
 
 def _configure_torch(threads: int) -> None:

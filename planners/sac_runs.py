@@ -162,11 +162,6 @@ START_FROM_KEYS = ("learning_rate", "gamma")
 GAMMA_FOLLOWER = "reward.shaping_discount"
 
 
-def _reward_discounts(env: EnvConfig) -> bool:
-    """Whether the reward itself uses the learner's gamma (``GAMMA_FOLLOWER``)."""
-    return env.reward.goal_distance_cap is not None or env.reward.progress_discount_compensation
-
-
 def check_run_folder(env: EnvConfig, folder: str | Path, resume: bool, training: dict[str, Any] | None = None) -> None:
     """Raise ``RunFolderError`` before a training on ``env`` resumes or overwrites a run in
     ``folder`` that learned on another env (say, another weight of the same reward term), or,
@@ -220,7 +215,7 @@ def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config
                              "with cannot be checked, so a run cannot start from it")
     kept = {key: getattr(config, key) for key in TRAINING_KEYS if key not in START_FROM_KEYS}
     differing = run_differences(config.env, source, kept)
-    if not _reward_discounts(config.env):
+    if not config.env.reward.discounts_with_learner:
         differing = [name for name in differing if name != GAMMA_FOLLOWER]
     elif not _same(float(recorded_settings(source).get("gamma", config.gamma)), float(config.gamma)):
         raise RunFolderError(f"{source}'s rewards were computed with its own gamma (the capped goal term's shaping, "

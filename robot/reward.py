@@ -165,6 +165,12 @@ class RewardConfig:
                              f"{self.progress_compensation_steps}")
 
     @property
+    def discounts_with_learner(self) -> bool:
+        """Whether a term uses ``shaping_discount``, which must then be the learner's gamma: the
+        capped goal term's shaping, or the progress term's discount compensation."""
+        return self.goal_distance_cap is not None or self.progress_discount_compensation
+
+    @property
     def needs_goal_belief(self) -> bool:
         """Whether a term needs the observer's belief (the env computes it only then)."""
         return bool(self.legibility_weight or self.legibility_progress_weight)

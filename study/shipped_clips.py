@@ -248,8 +248,10 @@ class ShippedReuse:
         from study import clip_pipeline as pipeline
 
         entry = self.entries.get(render_key(spec, self.definition, self.render_code))
-        shipped_check = (entry or {}).get("check") or {"failures": ["no check shipped"]}
-        if entry is None or shipped_check.get("failures") or not check.passed:
+        if entry is None or not check.passed:
+            return False
+        shipped_check = entry.get("check")
+        if not shipped_check or shipped_check.get("failures"):  # reused only where it passed when shipped
             return False
         shipped = Trajectory.load(self.folder / entry["trajectory"])
         if not same_motion(shipped, motion):
