@@ -11,6 +11,11 @@ Per viewpoint, ``paired_comparison`` gives the pairs' count, each planner's mean
 the mean difference (planner minus reference) and its standard error, and the planner's success
 rate over all its episodes there. An episode whose metric is empty on either side (it never
 arrived, or had no motion within the limits) is left out of the pairs and counted.
+
+An equal-timing metric (``*_equal``) depends on the common arrival time the paths were played at
+(``legible evaluate --arrival-time``), which each row records as ``equal_arrival_time``: two
+evaluations taken at different ones are refused, not paired. A CSV written before that column
+existed has no record of it and is paired as it is.
 """
 
 from __future__ import annotations
@@ -52,6 +57,10 @@ def _value(row: dict[str, str], metric: str) -> float:
         return math.nan
 
 
+def _arrival_times(scenes: dict[tuple[str, str], dict[str, str]]) -> set[float]:
+    return {float(row["equal_arrival_time"]) for row in scenes.values() if row.get("equal_arrival_time")}
+
+
 def _by_scene(rows: Sequence[dict[str, str]], planner: str, where: str) -> dict[tuple[str, str], dict[str, str]]:
     scenes: dict[tuple[str, str], dict[str, str]] = {}
     for row in rows:
@@ -77,6 +86,14 @@ def paired_comparison(rows: Sequence[dict[str, str]], planner: str, reference_ro
             raise ComparisonError(f"{name} has no {metric} column")
     ours = _by_scene(rows, planner, "the evaluation")
     theirs = _by_scene(reference_rows, reference, "the reference evaluation")
+    if metric.endswith("_equal"):
+        mine, other = _arrival_times(ours), _arrival_times(theirs)
+        if mine and other and mine != other:
+            def seconds(times: set[float]) -> str:
+                return " and ".join(f"{t:g} s" for t in sorted(times))
+
+            raise ComparisonError(f"{metric} of {planner} was measured with the paths arriving at {seconds(mine)}, "
+                                  f"of {reference} at {seconds(other)}: evaluate both with the same --arrival-time")
     shared = [key for key in ours if key in theirs]
     if not shared:
         raise ComparisonError(f"{planner} and {reference} share no scene: evaluate both with the same viewpoints "

@@ -23,7 +23,8 @@ Metrics per episode (one CSV row each; the summary averages them per planner and
   arrival at ``EvaluationConfig.equal_arrival_time`` = 2.4 s, the expert's, held to the 4 s
   episode). The native figure minus the equal-timing one is what the planner's speed adds; the
   equal-timing figure compares paths alone. Empty when the path cannot be played within the
-  limits in that time.
+  limits in that time. ``equal_arrival_time``: that common arrival time (s), so that
+  ``legible compare`` can refuse to pair equal-timing figures taken at different ones.
 - ``error``: empty, or why the planner gave no motion the arm can make (``robot.timing.TimingError``,
   say a path that leaves a joint range). Such an episode counts as a failure in the success rates,
   its other metrics are empty, and the summary's ``failed_episodes`` counts it; the run goes on.
@@ -53,7 +54,8 @@ from robot.viewpoint import Viewpoint
 ROW_FIELDS = ("planner", "viewpoint", "seed", "success", "success_10cm", "time_to_goal", "path_length",
               "min_projected_distraction", "legibility", "legibility_to_goal", "legibility_equal",
               "legibility_to_goal_equal", "peak_joint_speed", "peak_tool_speed", "within_limits", "retimed",
-              "native_peak_joint_speed", "native_peak_tool_speed", "final_distance", "plan_seconds", "error")
+              "native_peak_joint_speed", "native_peak_tool_speed", "final_distance", "plan_seconds", "error",
+              "equal_arrival_time")
 SUMMARY_FIELDS = ("planner", "viewpoint", "episodes", "success_rate", "success_rate_10cm", "time_to_goal",
                   "path_length", "min_projected_distraction", "legibility", "legibility_to_goal",
                   "legibility_equal", "legibility_to_goal_equal", "peak_joint_speed", "peak_tool_speed",
@@ -198,7 +200,7 @@ def evaluate(config: EvaluationConfig = EvaluationConfig(), planners: dict[str, 
         if trajectory is not None:
             metrics = episode_metrics(trajectory, scenario.viewpoint, config)
         rows.append({"planner": name, "viewpoint": scenario.viewpoint.label, "seed": scenario.seed,
-                     **metrics, "plan_seconds": seconds})
+                     **metrics, "plan_seconds": seconds, "equal_arrival_time": config.equal_arrival_time})
     return EvaluationResult(rows, summarise(rows), skipped)
 
 

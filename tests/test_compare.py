@@ -73,6 +73,21 @@ def test_what_cannot_be_compared_is_refused_saying_why(evaluations, tmp_path):
         read_evaluation(summary)
 
 
+def test_equal_timing_figures_taken_at_different_arrival_times_are_refused(evaluations):
+    expert_csv, _ = evaluations
+    expert = read_evaluation(expert_csv)
+    assert {row["equal_arrival_time"] for row in expert} == {"2.4"}  # every row records the time law's arrival
+    later = evaluate(EvaluationConfig(episodes=1, planners=("straight",), equal_arrival_time=3.0), progress=False)
+    slower = [{k: str(v) for k, v in row.items()} for row in later.rows]
+    with pytest.raises(ComparisonError, match=r"arriving at 3 s, of expert at 2.4 s: .*same --arrival-time"):
+        paired_comparison(slower, "straight", expert, "expert")
+    # a metric the time law does not touch still pairs, and so does a file from before the column
+    (native, _) = paired_comparison(slower, "straight", expert, "expert", metric="path_length")
+    assert native["pairs"] == 1
+    undated = [{k: v for k, v in row.items() if k != "equal_arrival_time"} for row in slower]
+    assert paired_comparison(undated, "straight", expert, "expert")[0]["pairs"] == 1
+
+
 def test_the_cli_prints_and_writes_the_comparison(evaluations, tmp_path):
     expert_csv, straight_csv = evaluations
     out = tmp_path / "comparison.csv"
