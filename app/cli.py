@@ -33,7 +33,8 @@ def _register_optional() -> None:
     """Subcommand groups of the upper layers (planners, study, viewer)."""
     import importlib
 
-    for name in ("app.cli_planners", "app.cli_compare", "app.cli_export", "app.cli_study", "app.cli_view", "app.cli_reproduce"):
+    for name in ("app.cli_planners", "app.cli_evaluate", "app.cli_compare", "app.cli_export", "app.cli_study",
+                 "app.cli_view", "app.cli_reproduce"):
         try:
             module = importlib.import_module(name)
         except ModuleNotFoundError as err:

@@ -54,8 +54,8 @@ from robot.viewpoint import Viewpoint
 ROW_FIELDS = ("planner", "viewpoint", "seed", "success", "success_10cm", "time_to_goal", "path_length",
               "min_projected_distraction", "legibility", "legibility_to_goal", "legibility_equal",
               "legibility_to_goal_equal", "peak_joint_speed", "peak_tool_speed", "within_limits", "retimed",
-              "native_peak_joint_speed", "native_peak_tool_speed", "final_distance", "plan_seconds", "error",
-              "equal_arrival_time")
+              "native_peak_joint_speed", "native_peak_tool_speed", "final_distance", "plan_seconds",
+              "equal_arrival_time", "error")
 SUMMARY_FIELDS = ("planner", "viewpoint", "episodes", "success_rate", "success_rate_10cm", "time_to_goal",
                   "path_length", "min_projected_distraction", "legibility", "legibility_to_goal",
                   "legibility_equal", "legibility_to_goal_equal", "peak_joint_speed", "peak_tool_speed",

@@ -13,9 +13,20 @@ arrival within the success tolerance (the whole motion if it never arrives):
 | ``rise_over_straight`` | ``height_at_distraction`` minus the straight reach's |
 | ``swing_over_straight`` | ``sideways_swing`` minus the straight reach's |
 
+``sideways_signed`` is the same largest distance with its side (+ to the left of the line, seen
+from the start: +y on the hard scene), and ``legibility_to_goal_equal`` the path's legibility to
+goal under equal timing (``planners.evaluate``): whether the shape it takes tells the observer.
+
 ``legible evaluate --hard-scene`` prints them per planner and view beside the targets of the
 learned-planners issue: from the side at least 5 cm above the straight reach at the distraction,
 from the top at least 5 cm sideways.
+
+The hard scene is mirror-symmetric about the start-goal line, so from the top the two ways round
+are equally good and a planner has to break the tie. The optimiser does (its path bends one way);
+a policy trained on mirror-symmetric scenes is close to odd in the distraction's sideways offset,
+so its swing there can shrink to nothing while it swings well a centimetre or two off the line.
+``--hard-scene-offset`` measures those neighbours too (``Scenario.on_the_way(offset=...)``, the
+distraction moved sideways), which tells a tie left unbroken from a path that does not swing.
 """
 
 from __future__ import annotations
@@ -32,12 +43,14 @@ from robot.trajectory import SUCCESS_TOLERANCE, Trajectory, first_arrival
 
 RISE_TARGET = 0.05  # m above the straight reach where it passes the distraction (side view)
 SWING_TARGET = 0.05  # m sideways of the start-goal line (top view)
-HARD_SCENE_FIELDS = ["planner", "viewpoint", "height_at_distraction", "peak_height", "sideways_swing",
-                     "rise_over_straight", "swing_over_straight", "target", "meets_target"]
+HARD_SCENE_FIELDS = ["planner", "viewpoint", "distraction_offset", "height_at_distraction", "peak_height",
+                     "sideways_swing", "sideways_signed", "rise_over_straight", "swing_over_straight",
+                     "legibility_to_goal_equal", "target", "meets_target"]
 
 
 def passing_metrics(trajectory: Trajectory, tolerance: float = SUCCESS_TOLERANCE) -> dict[str, float]:
-    """Height at the distraction, peak height and sideways swing of the tip (see the module doc)."""
+    """Height at the distraction, peak height and sideways swing of the tip, unsigned and signed
+    (see the module doc)."""
     arrival = first_arrival(trajectory, tolerance)
     tips = np.asarray(trajectory.tip_positions, float)[: None if arrival is None else arrival + 1]
     goal = np.asarray(trajectory.scenario.goal, float)
@@ -59,41 +72,54 @@ def passing_metrics(trajectory: Trajectory, tolerance: float = SUCCESS_TOLERANCE
         height = float((1 - w) * tips[k, 2] + w * tips[k + 1, 2])
     else:  # never got that far along the line
         height = math.nan
+    widest = int(np.argmax(np.abs(sideways)))
     return {"height_at_distraction": height, "peak_height": float(tips[:, 2].max()),
-            "sideways_swing": float(np.abs(sideways).max())}
+            "sideways_swing": float(abs(sideways[widest])), "sideways_signed": float(sideways[widest])}
 
 
 def hard_scene_rows(planners: Mapping[str, Any], straight: Any, viewpoints: tuple[str, ...] = ("side", "top"),
-                    mirror: bool = False) -> list[dict[str, Any]]:
-    """One row per planner and view on ``Scenario.on_the_way`` (``mirror``: its mirror image),
-    each beside the straight reach ``straight`` on the same scene."""
+                    offsets: tuple[float, ...] = (0.0,)) -> list[dict[str, Any]]:
+    """One row per planner, view and distraction offset on ``Scenario.on_the_way(view,
+    offset=...)`` (offset 0: the hard scene itself), each beside the straight reach ``straight``
+    on the same scene. The targets are the hard scene's; at an offset they read as a diagnostic."""
+    from planners.evaluate import EvaluationConfig, equal_timing_legibility
+
     rows = []
     for view in viewpoints:
-        scenario = Scenario.on_the_way(view, mirror=mirror)
-        reference = passing_metrics(straight.plan(scenario))
-        for name, planner in planners.items():
-            if not supports(planner, scenario.viewpoint):
-                continue
-            metrics = passing_metrics(planner.plan(scenario))
-            rise = metrics["height_at_distraction"] - reference["height_at_distraction"]
-            swing = metrics["sideways_swing"] - reference["sideways_swing"]
-            target, met = ((f"rise >= {RISE_TARGET * 100:.0f} cm", rise >= RISE_TARGET) if view == "side" else
-                           (f"swing >= {SWING_TARGET * 100:.0f} cm", metrics["sideways_swing"] >= SWING_TARGET)
-                           if view == "top" else ("-", False))
-            rows.append({"planner": name, "viewpoint": view, **metrics, "rise_over_straight": rise,
-                         "swing_over_straight": swing, "target": target, "meets_target": bool(met)})
+        for offset in offsets:
+            scenario = Scenario.on_the_way(view, offset=offset)
+            reference = passing_metrics(straight.plan(scenario))
+            for name, planner in planners.items():
+                if not supports(planner, scenario.viewpoint):
+                    continue
+                trajectory = planner.plan(scenario)
+                metrics = passing_metrics(trajectory)
+                legibility = equal_timing_legibility(trajectory, scenario.viewpoint, EvaluationConfig())
+                rise = metrics["height_at_distraction"] - reference["height_at_distraction"]
+                swing = metrics["sideways_swing"] - reference["sideways_swing"]
+                target, met = ((f"rise >= {RISE_TARGET * 100:.0f} cm", rise >= RISE_TARGET) if view == "side" else
+                               (f"swing >= {SWING_TARGET * 100:.0f} cm", metrics["sideways_swing"] >= SWING_TARGET)
+                               if view == "top" else ("-", False))
+                rows.append({"planner": name, "viewpoint": view, "distraction_offset": float(offset), **metrics,
+                             "rise_over_straight": rise, "swing_over_straight": swing,
+                             "legibility_to_goal_equal": legibility["legibility_to_goal_equal"],
+                             "target": target, "meets_target": bool(met)})
     return rows
 
 
 def hard_scene_table(rows: list[dict[str, Any]]):
     from rich.table import Table
 
+    def number(value: float, sign: str = "") -> str:
+        return "-" if math.isnan(value) else f"{value:{sign}.3f}"
+
     table = Table(title="The paper's hard scene (the distraction on the straight path; tool tip until its first arrival)")
-    for column in ("planner", "view", "height at distraction (m)", "peak height (m)", "sideways (m)",
-                   "rise over straight (m)", "target", "met"):
+    for column in ("planner", "view", "offset (m)", "height at distraction (m)", "peak height (m)", "sideways (m)",
+                   "rise over straight (m)", "to goal eq.", "target", "met"):
         table.add_column(column, justify="left" if column in ("planner", "view", "target") else "right")
     for r in rows:
-        table.add_row(r["planner"], r["viewpoint"], f"{r['height_at_distraction']:.3f}", f"{r['peak_height']:.3f}",
-                      f"{r['sideways_swing']:.3f}", f"{r['rise_over_straight']:+.3f}", r["target"],
+        table.add_row(r["planner"], r["viewpoint"], f"{r['distraction_offset']:+.3f}",
+                      number(r["height_at_distraction"]), number(r["peak_height"]), number(r["sideways_signed"], "+"),
+                      number(r["rise_over_straight"], "+"), number(r["legibility_to_goal_equal"]), r["target"],
                       "yes" if r["meets_target"] else "no")
     return table

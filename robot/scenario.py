@@ -102,11 +102,13 @@ class Scenario:
         return sample_scenario(rng, sampling, viewpoint=viewpoint, seed=seed)
 
     @classmethod
-    def on_the_way(cls, viewpoint: Viewpoint | str = "side", mirror: bool = False) -> Scenario:
-        """The paper's filmed demo: the distraction lies on the straight path to the goal."""
+    def on_the_way(cls, viewpoint: Viewpoint | str = "side", mirror: bool = False, offset: float = 0.0) -> Scenario:
+        """The paper's filmed demo: the distraction lies on the straight path to the goal.
+        ``offset`` (m) moves the distraction that far sideways (+y) off the path: the scenes beside
+        the hard one, which are no longer mirror-symmetric and so say which side to pass it on."""
         if isinstance(viewpoint, str):
             viewpoint = Viewpoint.preset(viewpoint)
-        scenario = cls(goal=(0.6, 0.0, 0.01), distraction=(0.4, 0.0, 0.01), viewpoint=viewpoint)
+        scenario = cls(goal=(0.6, 0.0, 0.01), distraction=(0.4, float(offset), 0.01), viewpoint=viewpoint)
         return scenario.mirrored() if mirror else scenario
 
 

@@ -26,6 +26,9 @@ def test_an_arc_over_the_distraction_measured_by_hand():
     assert metrics["height_at_distraction"] == pytest.approx(0.30 + (0.01 / 0.03) * 0.06, abs=1e-9)  # 0.32
     assert metrics["peak_height"] == pytest.approx(0.36)
     assert metrics["sideways_swing"] == pytest.approx(0.03, abs=1e-9)
+    assert metrics["sideways_signed"] == pytest.approx(0.03, abs=1e-9)  # to the left of the line: +y here
+    y[1:-1] *= -1
+    assert passing_metrics(_path(np.column_stack([x, y, z]), scenario))["sideways_signed"] == pytest.approx(-0.03)
 
 
 def test_measures_stop_at_the_first_arrival():
@@ -34,6 +37,47 @@ def test_measures_stop_at_the_first_arrival():
     tips = np.column_stack([x, np.zeros_like(x), np.full_like(x, 0.01)])
     tips[21:, 1] = 0.2  # wandering off after the arrival does not count
     assert passing_metrics(_path(tips, scenario))["sideways_swing"] == pytest.approx(0.0)
+
+
+def test_the_scenes_beside_the_hard_one_move_the_distraction_sideways_only():
+    hard = Scenario.on_the_way("top")
+    beside = Scenario.on_the_way("top", offset=0.02)
+    assert beside.distraction == (0.4, 0.02, 0.01) and beside.goal == hard.goal == (0.6, 0.0, 0.01)
+    assert Scenario.on_the_way("top", offset=0.0) == hard == hard.mirrored()  # the hard scene is its own mirror
+    assert Scenario.on_the_way("top", offset=0.02).mirrored() == Scenario.on_the_way("top", offset=-0.02)
+
+
+def test_each_offset_is_a_row_with_the_legibility_of_the_path():
+    """The straight reach on the hard scene and beside it: the same path, its rows per offset, and
+    more legible the farther the distraction lies off it."""
+    from planners.base import make_planner
+
+    straight = make_planner("straight")
+    rows = hard_scene_rows({"straight": straight}, straight, ("top",), offsets=(0.0, 0.02, 0.05))
+    assert [r["distraction_offset"] for r in rows] == [0.0, 0.02, 0.05]
+    legibility = [r["legibility_to_goal_equal"] for r in rows]
+    assert 0 < legibility[0] < legibility[1] < legibility[2] < 1
+    assert all(r["sideways_swing"] == pytest.approx(0.0, abs=1e-6) for r in rows)
+
+
+@pytest.mark.slow
+def test_a_policy_that_does_not_swing_on_the_symmetric_scene_swings_beside_it():
+    """The undiscounted-progress policy (seed 0, 120K checkpoint; README) from the top: 3.0 cm
+    sideways on the hard scene, short of the target, but 4.7 and 10.6 cm with the distraction 1 and
+    2 cm to its right, passing it on the left each time, as the expert does (13.4 and 12.1 cm)."""
+    from planners.base import make_planner
+    from planners.sac_runs import DATA
+
+    policy = DATA / "sac-legible-arc-w300-demos-undiscounted25" / "seed0" / "policy_120k.zip"
+    planners = {"expert": make_planner("expert"),
+                "policy": make_planner("sac-arc-w300-demos", policy_path=policy)}
+    rows = {(r["planner"], r["distraction_offset"]): r for r in hard_scene_rows(
+        planners, make_planner("straight"), ("top",), offsets=(0.0, -0.01, -0.02))}
+    assert rows["policy", 0.0]["sideways_swing"] == pytest.approx(0.030, abs=0.002)
+    assert not rows["policy", 0.0]["meets_target"] and rows["expert", 0.0]["meets_target"]
+    for offset, swing, expert_swing in ((-0.01, 0.047, 0.134), (-0.02, 0.106, 0.121)):
+        assert rows["policy", offset]["sideways_signed"] == pytest.approx(swing, abs=0.002)
+        assert rows["expert", offset]["sideways_signed"] == pytest.approx(expert_swing, abs=0.002)
 
 
 @pytest.mark.slow

@@ -137,13 +137,18 @@ def test_evaluate_a_policy_seed_and_the_hard_scene(tmp_path):
     is skipped, saying why); --hard-scene writes the on-the-way scene's table beside the summary."""
     out = tmp_path / "eval.csv"
     result, output = invoke("evaluate", "--episodes", "1", "-p", "straight", "-p", "sac", "--policy-seed", "7",
-                            "--hard-scene", "--out", str(out))
+                            "--hard-scene", "--hard-scene-offset", "0.02", "--out", str(out))
     assert result.exit_code == 0, output
     assert "skipping sac" in output and "seed7" in output and "has not finished" in output
     hard = list(csv.DictReader((tmp_path / "eval_hard_scene.csv").open()))
-    assert [(r["planner"], r["viewpoint"]) for r in hard] == [("straight", "side"), ("straight", "top")]
+    assert [(r["planner"], r["viewpoint"], r["distraction_offset"]) for r in hard] == [
+        ("straight", "side", "0.0"), ("straight", "side", "0.02"), ("straight", "top", "0.0"), ("straight", "top", "0.02")]
     assert float(hard[0]["rise_over_straight"]) == 0.0 and hard[0]["meets_target"] == "False"
     assert "hard scene" in output
+    for wrong, why in ((["--hard-scene-offset", "0.02"], "needs --hard-scene"),
+                       (["--hard-scene", "--hard-scene-offset", "0.5"], "at most 0.1 m")):
+        result, output = invoke("evaluate", "--episodes", "1", "-p", "straight", *wrong, "--out", str(out))
+        assert result.exit_code == 2 and why in output, output
 
 
 def test_evaluate_a_policy_file(tmp_path):
@@ -175,7 +180,7 @@ def test_evaluate_command_stands_alone(tmp_path):
     """Each command is a module-level function: it runs in an app of its own."""
     import typer
 
-    from app.cli_planners import evaluate_command
+    from app.cli_evaluate import evaluate_command
 
     alone = typer.Typer()
     alone.command()(evaluate_command)
