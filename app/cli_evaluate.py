@@ -109,7 +109,7 @@ def _seed_factory(seed: int | None, policy: Path | None = None):
         seed_policy = Path(default).parent.parent / f"seed{seed}" / "policy.zip"
         if not seed_policy.exists():
             # the run's own training command (sac-legible's names its reward weight, ...), on this seed
-            resume = cls.train_hint.replace("--seed 0", f"--seed {seed}") + " --resume"
+            resume = cls.train_hint.replace("--seed 0", f"--seed {seed}").replace("/seed0", f"/seed{seed}") + " --resume"
             raise FileNotFoundError(f"{seed_policy} does not exist: seed {seed} of that run has not finished "
                                     f"(its checkpoint.zip, if any, resumes with `{resume}`)")
         return make_planner(name, policy_path=seed_policy)

@@ -149,6 +149,10 @@ def test_evaluate_a_policy_seed_and_the_hard_scene(tmp_path):
                        (["--hard-scene", "--hard-scene-offset", "0.5"], "at most 0.1 m")):
         result, output = invoke("evaluate", "--episodes", "1", "-p", "straight", *wrong, "--out", str(out))
         assert result.exit_code == 2 and why in output, output
+    result, output = invoke("evaluate", "--episodes", "1", "-p", "sac-arc-w300-demos", "--policy-seed", "7",
+                            "--out", str(tmp_path / "w300.csv"))
+    # a run trained into its own --out folder resumes there, on seed 7's folder, not seed 0's
+    assert "--seed 7" in output and "--out data/sac-legible-arc-w300-demos/seed7" in output.replace("\n", "")
 
 
 def test_evaluate_a_policy_file(tmp_path):
