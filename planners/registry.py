@@ -40,6 +40,9 @@ SHIPPED = {
     # ... the same with the progress term at weight 300.
     "sac-arc-w300-demos": "planners.sac_variants:SACArcW300DemosPlanner",
     "rlmix-arc-w300-demos": "planners.sac_variants:RLMixArcW300DemosPlanner",
+    # ... the same with the progress term undiscounted over its first 25 steps.
+    "sac-undiscounted": "planners.sac_variants:SACUndiscountedPlanner",
+    "rlmix-undiscounted": "planners.sac_variants:RLMixUndiscountedPlanner",
     # ... with the goal term capped at 2 cm and shaped, and gamma 0.99: time no longer trades
     # against legibility (robot.reward's goal_distance_cap).
     "sac-capped": "planners.sac_variants:SACCappedPlanner",

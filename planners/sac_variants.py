@@ -23,6 +23,11 @@ ARC_DEMOS_TRAIN_HINT = ARC_TRAIN_HINT + " --demos data/demos-views"
 ARC_W300_DEMOS_POLICY = DATA / "sac-legible-arc-w300-demos" / "seed0" / "policy.zip"  # a second weight: --out
 ARC_W300_DEMOS_TRAIN_HINT = ("legible train sac --seed 0 --legibility-progress-weight 300 --legibility-progress-rule arc "
                              "--demos data/demos-views --out data/sac-legible-arc-w300-demos/seed0")
+UNDISCOUNTED_RUN = "sac-legible-arc-w300-demos-undiscounted25"  # --out: no default folder for it
+UNDISCOUNTED_POLICY = DATA / UNDISCOUNTED_RUN / "seed0" / "policy.zip"
+UNDISCOUNTED_TRAIN_HINT = ("legible train sac --seed 0 --eval-episodes 40 --legibility-progress-weight 300 "
+                           "--legibility-progress-rule arc --undiscounted-progress --undiscounted-progress-steps 25 "
+                           f"--demos data/demos-views --out data/{UNDISCOUNTED_RUN}/seed0 --steps 200000")
 CAPPED_POLICY = DATA / (RUN_FOLDERS["legible-progress-arc-goal-cap"] + DEMOS_SUFFIX) / "seed0" / "policy.zip"
 CAPPED_TRAIN_HINT = ("legible train sac --seed 0 --gamma 0.99 --legibility-progress-weight 150 "
                      "--legibility-progress-rule arc --goal-distance-cap 0.02 --demos data/demos-views")
@@ -87,6 +92,17 @@ class SACArcW300DemosPlanner(SACPlanner):
     train_hint = ARC_W300_DEMOS_TRAIN_HINT
 
 
+class SACUndiscountedPlanner(SACPlanner):
+    """``sac-arc-w300-demos`` with the progress term undiscounted over the first 25 steps
+    (``RewardConfig.progress_discount_compensation``, ``progress_compensation_steps`` 25): step k's
+    progress paid at gamma^-min(k, 25), so that the learner's discount does not weigh the path's
+    early progress above its middle (beyond the paper)."""
+
+    name = "sac-undiscounted"
+    default_policy = UNDISCOUNTED_POLICY
+    train_hint = UNDISCOUNTED_TRAIN_HINT
+
+
 class SACCappedPlanner(SACPlanner):
     """``sac-arc-demos`` with Eq. 1's goal term capped at 2 cm and shaped
     (``RewardConfig.goal_distance_cap``) and gamma 0.99, so that neither the goal term nor the
@@ -122,4 +138,5 @@ RLMixScorePlanner = ablation_of(SACScorePlanner, "RLMixScorePlanner")
 RLMixArcPlanner = ablation_of(SACArcPlanner, "RLMixArcPlanner")
 RLMixArcDemosPlanner = ablation_of(SACArcDemosPlanner, "RLMixArcDemosPlanner")
 RLMixArcW300DemosPlanner = ablation_of(SACArcW300DemosPlanner, "RLMixArcW300DemosPlanner")
+RLMixUndiscountedPlanner = ablation_of(SACUndiscountedPlanner, "RLMixUndiscountedPlanner")
 RLMixCappedPlanner = ablation_of(SACCappedPlanner, "RLMixCappedPlanner")
