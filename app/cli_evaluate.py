@@ -87,7 +87,7 @@ def evaluate_command(
 
         rows = hard_scene_rows(loaded, make_planner("straight"),
                                tuple(v for v in config.viewpoints if v in ("side", "top")) or ("side", "top"),
-                               offsets=tuple(dict.fromkeys((0.0, *(hard_scene_offset or ())))))
+                               offsets=tuple(dict.fromkeys((0.0, *(hard_scene_offset or ())))), config=config)
         hard_path = write_csv(rows, out.with_name(out.stem + "_hard_scene.csv"), HARD_SCENE_FIELDS)
         Console(file=console.file, width=max(console.width, 160)).print(hard_scene_table(rows))
         console.print(f"[green]wrote[/] {hard_path}")

@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from planners.base import supports
+from planners.evaluate import EvaluationConfig, equal_timing_legibility
 from robot.scenario import Scenario
 from robot.trajectory import SUCCESS_TOLERANCE, Trajectory, first_arrival
 
@@ -78,12 +79,12 @@ def passing_metrics(trajectory: Trajectory, tolerance: float = SUCCESS_TOLERANCE
 
 
 def hard_scene_rows(planners: Mapping[str, Any], straight: Any, viewpoints: tuple[str, ...] = ("side", "top"),
-                    offsets: tuple[float, ...] = (0.0,)) -> list[dict[str, Any]]:
+                    offsets: tuple[float, ...] = (0.0,),
+                    config: EvaluationConfig = EvaluationConfig()) -> list[dict[str, Any]]:
     """One row per planner, view and distraction offset on ``Scenario.on_the_way(view,
     offset=...)`` (offset 0: the hard scene itself), each beside the straight reach ``straight``
-    on the same scene. The targets are the hard scene's; at an offset they read as a diagnostic."""
-    from planners.evaluate import EvaluationConfig, equal_timing_legibility
-
+    on the same scene, its legibility under ``config``'s equal timing. The targets are the hard
+    scene's; at an offset they read as a diagnostic."""
     rows = []
     for view in viewpoints:
         for offset in offsets:
@@ -94,7 +95,7 @@ def hard_scene_rows(planners: Mapping[str, Any], straight: Any, viewpoints: tupl
                     continue
                 trajectory = planner.plan(scenario)
                 metrics = passing_metrics(trajectory)
-                legibility = equal_timing_legibility(trajectory, scenario.viewpoint, EvaluationConfig())
+                legibility = equal_timing_legibility(trajectory, scenario.viewpoint, config)
                 rise = metrics["height_at_distraction"] - reference["height_at_distraction"]
                 swing = metrics["sideways_swing"] - reference["sideways_swing"]
                 target, met = ((f"rise >= {RISE_TARGET * 100:.0f} cm", rise >= RISE_TARGET) if view == "side" else

@@ -58,6 +58,14 @@ def test_each_offset_is_a_row_with_the_legibility_of_the_path():
     legibility = [r["legibility_to_goal_equal"] for r in rows]
     assert 0 < legibility[0] < legibility[1] < legibility[2] < 1
     assert all(r["sideways_swing"] == pytest.approx(0.0, abs=1e-6) for r in rows)
+    # the legibility is taken under the evaluation's own equal timing (legible evaluate --arrival-time)
+    from planners.evaluate import EvaluationConfig, equal_timing_legibility
+
+    later = EvaluationConfig(equal_arrival_time=3.0)
+    (at_3s,) = hard_scene_rows({"straight": straight}, straight, ("top",), config=later)
+    hard = Scenario.on_the_way("top")
+    assert at_3s["legibility_to_goal_equal"] == equal_timing_legibility(
+        straight.plan(hard), hard.viewpoint, later)["legibility_to_goal_equal"] != legibility[0]
 
 
 @pytest.mark.slow
