@@ -19,7 +19,7 @@ from robot.scenario import Scenario
 from robot.trajectory import Trajectory
 from robot.viewpoint import Viewpoint
 
-__all__ = ["PLANNER_NAMES", "Planner", "WithinLimits", "make_planner", "supports"]
+__all__ = ["PLANNER_NAMES", "Planner", "WithinLimits", "make_planner", "policy_of", "supports"]
 
 
 @runtime_checkable
@@ -41,6 +41,25 @@ def supports(planner: Any, viewpoint: Viewpoint) -> bool:
     be told); every other planner plans for any viewpoint."""
     own = getattr(planner, "supports", None)
     return True if own is None else bool(own(viewpoint))
+
+
+def policy_of(planner: Any) -> str:
+    """The trained policy a learned planner runs (its ``policy_path``: SAC's policy.zip, BC's
+    model folder), relative to the repository where it lies inside it; "" for a planner that is
+    code alone (the expert's optimiser, the straight reach). Seeds of one planner share its name,
+    so this is what tells their evaluations apart."""
+    from pathlib import Path
+
+    from robot.paths import shipped_root
+
+    policy = getattr(planner, "policy_path", None)
+    if policy is None:
+        return ""
+    path = Path(policy).resolve()
+    try:
+        return path.relative_to(shipped_root().resolve()).as_posix()
+    except ValueError:
+        return path.as_posix()
 
 
 class WithinLimits:

@@ -381,6 +381,8 @@ class BCPlanner:
     def __init__(self, model_dir: str | Path | None = None, model: BCModel | None = None,
                  env_config: EnvConfig | None = None, record_rate: float = RECORD_RATE, **overrides: Any):
         torch.set_num_threads(1)
+        # what its motions come from (planners.base.policy_of): None for a model given in memory
+        self.policy_path = None if model is not None else Path(model_dir or DEFAULT_BC_DIR)
         model = model or BCModel.load(model_dir or DEFAULT_BC_DIR)
         # a copy with the overrides: the model passed in (and what it saves) keeps its own config
         self.model = replace(model, config=replace(model.config, **overrides)) if overrides else model

@@ -16,6 +16,10 @@ An equal-timing metric (``*_equal``) depends on the common arrival time the path
 (``legible evaluate --arrival-time``), which each row records as ``equal_arrival_time``: two
 evaluations taken at different ones are refused, not paired. A CSV written before that column
 existed has no record of it and is paired as it is.
+
+Each row also records the trained policy it ran (``policy``: the seeds of one planner share its
+name). A planner's episodes in one file that ran more than one policy (CSVs of two seeds joined)
+are refused rather than paired as one planner; each side's policy is in the comparison.
 """
 
 from __future__ import annotations
@@ -29,7 +33,8 @@ from typing import Any
 PAIRING = ("viewpoint", "seed")
 DEFAULT_METRIC = "legibility_to_goal_equal"
 COMPARISON_FIELDS = ("planner", "reference", "viewpoint", "metric", "pairs", "unpaired", "planner_mean",
-                     "reference_mean", "difference", "standard_error", "success_rate")
+                     "reference_mean", "difference", "standard_error", "success_rate", "planner_policy",
+                     "reference_policy")
 
 
 class ComparisonError(ValueError):
@@ -59,6 +64,16 @@ def _value(row: dict[str, str], metric: str) -> float:
 
 def _arrival_times(scenes: dict[tuple[str, str], dict[str, str]]) -> set[float]:
     return {float(row["equal_arrival_time"]) for row in scenes.values() if row.get("equal_arrival_time")}
+
+
+def _policy(scenes: dict[tuple[str, str], dict[str, str]], planner: str, where: str) -> str:
+    """The one policy ``planner``'s episodes in ``where`` ran ("" for code alone, or a CSV written
+    before rows recorded it); refused where they ran several."""
+    policies = sorted({row.get("policy") or "" for row in scenes.values()})
+    if len(policies) > 1:
+        raise ComparisonError(f"{where} holds {planner} episodes of {len(policies)} policies "
+                              f"({', '.join(p or 'none recorded' for p in policies)}): compare one evaluation run per file")
+    return policies[0]
 
 
 def _by_scene(rows: Sequence[dict[str, str]], planner: str, where: str) -> dict[tuple[str, str], dict[str, str]]:
@@ -94,6 +109,8 @@ def paired_comparison(rows: Sequence[dict[str, str]], planner: str, reference_ro
 
             raise ComparisonError(f"{metric} of {planner} was measured with the paths arriving at {seconds(mine)}, "
                                   f"of {reference} at {seconds(other)}: evaluate both with the same --arrival-time")
+    policies = {"planner_policy": _policy(ours, planner, "the evaluation"),
+                "reference_policy": _policy(theirs, reference, "the reference evaluation")}
     shared = [key for key in ours if key in theirs]
     if not shared:
         raise ComparisonError(f"{planner} and {reference} share no scene: evaluate both with the same viewpoints "
@@ -115,5 +132,6 @@ def paired_comparison(rows: Sequence[dict[str, str]], planner: str, reference_ro
             "reference_mean": sum(b for _, b in pairs) / n if n else math.nan,
             "difference": mean, "standard_error": spread / math.sqrt(n) if n > 1 else math.nan,
             "success_rate": sum(row["success"] == "True" for row in episodes) / len(episodes),
+            **policies,
         })
     return out

@@ -25,6 +25,9 @@ Metrics per episode (one CSV row each; the summary averages them per planner and
   equal-timing figure compares paths alone. Empty when the path cannot be played within the
   limits in that time. ``equal_arrival_time``: that common arrival time (s), so that
   ``legible compare`` can refuse to pair equal-timing figures taken at different ones.
+- ``policy``: the trained policy a learned planner ran (``planners.base.policy_of``: SAC's
+  policy.zip, BC's model folder, relative to the repository), empty for the expert and the
+  straight reach: the seeds of one planner share its name, and this tells them apart.
 - ``error``: empty, or why the planner gave no motion the arm can make (``robot.timing.TimingError``,
   say a path that leaves a joint range). Such an episode counts as a failure in the success rates,
   its other metrics are empty, and the summary's ``failed_episodes`` counts it; the run goes on.
@@ -42,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from planners.base import make_planner, supports
+from planners.base import make_planner, policy_of, supports
 from planners.registry import PLANNER_NAMES
 from robot.legibility import legibility_score
 from robot.limits import XARM6_LIMITS, motion_peaks
@@ -55,7 +58,7 @@ ROW_FIELDS = ("planner", "viewpoint", "seed", "success", "success_10cm", "time_t
               "min_projected_distraction", "legibility", "legibility_to_goal", "legibility_equal",
               "legibility_to_goal_equal", "peak_joint_speed", "peak_tool_speed", "within_limits", "retimed",
               "native_peak_joint_speed", "native_peak_tool_speed", "final_distance", "plan_seconds",
-              "equal_arrival_time", "error")
+              "equal_arrival_time", "policy", "error")
 SUMMARY_FIELDS = ("planner", "viewpoint", "episodes", "success_rate", "success_rate_10cm", "time_to_goal",
                   "path_length", "min_projected_distraction", "legibility", "legibility_to_goal",
                   "legibility_equal", "legibility_to_goal_equal", "peak_joint_speed", "peak_tool_speed",
@@ -187,6 +190,7 @@ def evaluate(config: EvaluationConfig = EvaluationConfig(), planners: dict[str, 
         from robot.progress import track
 
         iterator = track(jobs, "evaluating", unit="episode")
+    policies = {name: policy_of(planner) for name, planner in planners.items()}
     for name, scenario in iterator:
         if not supports(planners[name], scenario.viewpoint):
             skipped.setdefault(name, f"not defined for viewpoint {scenario.viewpoint.label}")
@@ -200,7 +204,8 @@ def evaluate(config: EvaluationConfig = EvaluationConfig(), planners: dict[str, 
         if trajectory is not None:
             metrics = episode_metrics(trajectory, scenario.viewpoint, config)
         rows.append({"planner": name, "viewpoint": scenario.viewpoint.label, "seed": scenario.seed,
-                     **metrics, "plan_seconds": seconds, "equal_arrival_time": config.equal_arrival_time})
+                     **metrics, "plan_seconds": seconds, "equal_arrival_time": config.equal_arrival_time,
+                     "policy": policies[name]})
     return EvaluationResult(rows, summarise(rows), skipped)
 
 

@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from planners.base import supports
+from planners.base import policy_of, supports
 from planners.evaluate import EvaluationConfig, equal_timing_legibility
 from robot.scenario import Scenario
 from robot.trajectory import SUCCESS_TOLERANCE, Trajectory, first_arrival
@@ -46,7 +46,7 @@ RISE_TARGET = 0.05  # m above the straight reach where it passes the distraction
 SWING_TARGET = 0.05  # m sideways of the start-goal line (top view)
 HARD_SCENE_FIELDS = ["planner", "viewpoint", "distraction_offset", "height_at_distraction", "peak_height",
                      "sideways_swing", "sideways_signed", "rise_over_straight", "swing_over_straight",
-                     "legibility_to_goal_equal", "target", "meets_target"]
+                     "legibility_to_goal_equal", "target", "meets_target", "policy"]
 
 
 def passing_metrics(trajectory: Trajectory, tolerance: float = SUCCESS_TOLERANCE) -> dict[str, float]:
@@ -78,6 +78,18 @@ def passing_metrics(trajectory: Trajectory, tolerance: float = SUCCESS_TOLERANCE
             "sideways_swing": float(abs(sideways[widest])), "sideways_signed": float(sideways[widest])}
 
 
+def hard_scene_target(view: str, rise: float, swing: float) -> tuple[str, bool]:
+    """The hard scene's target in ``view`` and whether a path meets it: from the side it rises
+    ``RISE_TARGET`` over the straight reach where it passes the distraction (``rise``), from the
+    top it swings ``SWING_TARGET`` sideways of the start-goal line (``swing``, unsigned). Other
+    views have none."""
+    if view == "side":
+        return f"rise >= {RISE_TARGET * 100:.0f} cm", rise >= RISE_TARGET
+    if view == "top":
+        return f"swing >= {SWING_TARGET * 100:.0f} cm", swing >= SWING_TARGET
+    return "-", False
+
+
 def hard_scene_rows(planners: Mapping[str, Any], straight: Any, viewpoints: tuple[str, ...] = ("side", "top"),
                     offsets: tuple[float, ...] = (0.0,),
                     config: EvaluationConfig = EvaluationConfig()) -> list[dict[str, Any]]:
@@ -98,13 +110,11 @@ def hard_scene_rows(planners: Mapping[str, Any], straight: Any, viewpoints: tupl
                 legibility = equal_timing_legibility(trajectory, scenario.viewpoint, config)
                 rise = metrics["height_at_distraction"] - reference["height_at_distraction"]
                 swing = metrics["sideways_swing"] - reference["sideways_swing"]
-                target, met = ((f"rise >= {RISE_TARGET * 100:.0f} cm", rise >= RISE_TARGET) if view == "side" else
-                               (f"swing >= {SWING_TARGET * 100:.0f} cm", metrics["sideways_swing"] >= SWING_TARGET)
-                               if view == "top" else ("-", False))
+                target, met = hard_scene_target(view, rise, metrics["sideways_swing"])
                 rows.append({"planner": name, "viewpoint": view, "distraction_offset": float(offset), **metrics,
                              "rise_over_straight": rise, "swing_over_straight": swing,
                              "legibility_to_goal_equal": legibility["legibility_to_goal_equal"],
-                             "target": target, "meets_target": bool(met)})
+                             "target": target, "meets_target": bool(met), "policy": policy_of(planner)})
     return rows
 
 

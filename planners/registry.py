@@ -49,6 +49,8 @@ SHIPPED = {
     "rlmix-capped": "planners.sac_variants:RLMixCappedPlanner",
     # SAC trained on continuous viewpoints (azimuth x elevation), for views beyond side and top.
     "sac-continuous": "planners.sac_variants:SACContinuousPlanner",
+    # ... with sac-arc-demos' legibility term and demonstrations from every viewpoint drawn.
+    "sac-continuous-legible": "planners.sac_variants:SACContinuousLegiblePlanner",
 }
 PLANNER_NAMES = tuple(SHIPPED)
 

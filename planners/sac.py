@@ -324,6 +324,7 @@ class SACPlanner:
         _configure_torch(1)
         policy_path = policy_path or self.default_policy
         self.model = load_policy(policy_path, self.train_hint)
+        self.policy_path = Path(policy_path)  # what its motions come from (planners.base.policy_of)
         self.env = LegibleReachEnv(env_config or policy_env_config(policy_path))
 
     def _told(self, scenario: Scenario) -> Viewpoint:

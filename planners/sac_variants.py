@@ -33,6 +33,12 @@ CAPPED_TRAIN_HINT = ("legible train sac --seed 0 --gamma 0.99 --legibility-progr
                      "--legibility-progress-rule arc --goal-distance-cap 0.02 --demos data/demos-views")
 CONTINUOUS_POLICY = DATA / RUN_FOLDERS["continuous"] / "seed0" / "policy.zip"
 CONTINUOUS_TRAIN_HINT = "legible train sac --seed 0 --continuous-views"
+CONTINUOUS_LEGIBLE_RUN = "sac-continuous-arc-w150-demos"  # --out: the progress term at W = 150 has no default folder
+CONTINUOUS_LEGIBLE_POLICY = DATA / CONTINUOUS_LEGIBLE_RUN / "seed0" / "policy.zip"
+CONTINUOUS_LEGIBLE_TRAIN_HINT = ("legible train sac --seed 0 --continuous-views --eval-episodes 40 "
+                                 "--legibility-progress-weight 150 --legibility-progress-rule arc "
+                                 "--demos data/demos-views --demo-viewpoints all "
+                                 f"--out data/{CONTINUOUS_LEGIBLE_RUN}/seed0 --steps 200000")
 
 
 class SACLegiblePlanner(SACPlanner):
@@ -121,6 +127,17 @@ class SACContinuousPlanner(SACPlanner):
     name = "sac-continuous"
     default_policy = CONTINUOUS_POLICY
     train_hint = CONTINUOUS_TRAIN_HINT
+
+
+class SACContinuousLegiblePlanner(SACPlanner):
+    """``sac-arc-demos``' reward (the progress term, rule ``"arc"``, W = 150) learnt on viewpoints
+    drawn over azimuth and elevation, with the expert's demonstrations from side, top and 400
+    drawn viewpoints replayed into half of every batch: the policy that is legible from a
+    viewpoint the two-view policies never saw (beyond the paper)."""
+
+    name = "sac-continuous-legible"
+    default_policy = CONTINUOUS_LEGIBLE_POLICY
+    train_hint = CONTINUOUS_LEGIBLE_TRAIN_HINT
 
 
 def ablation_of(planner: type[SACPlanner], class_name: str) -> type[RLMixPlanner]:

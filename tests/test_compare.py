@@ -102,3 +102,27 @@ def test_the_cli_prints_and_writes_the_comparison(evaluations, tmp_path):
     assert result.exit_code == 0 and "+0.0000" in result.output
     result = CliRunner().invoke(app, ["compare", str(expert_csv), "-p", "bc"], env={"COLUMNS": "200"})
     assert result.exit_code != 0 and "no bc episodes" in result.output
+
+
+def test_each_side_names_its_policy_and_two_policies_in_one_file_are_refused():
+    """A row records the policy it ran; the comparison names each side's, and refuses a file whose
+    episodes of one planner ran two policies (say, two seeds' CSVs joined), which would pair
+    scenes of different policies as one planner. A CSV from before the column pairs as it is."""
+    seed0 = [{**row, "policy": "data/sac-v1/seed0/policy.zip"} for row in _rows("sac", ["0.7", "0.6"])]
+    seed1 = [{**row, "policy": "data/sac-v1/seed1/policy.zip"} for row in _rows("sac", ["0.6", "0.5"])]
+    (row,) = paired_comparison(seed1, "sac", seed0, "sac")
+    assert (row["planner_policy"], row["reference_policy"]) == ("data/sac-v1/seed1/policy.zip",
+                                                                  "data/sac-v1/seed0/policy.zip")
+    assert row["difference"] == pytest.approx(-0.1)
+    joined = seed0[:1] + [{**seed1[1]}]
+    with pytest.raises(ComparisonError, match="2 policies .*seed0.*seed1"):
+        paired_comparison(joined, "sac", _rows("expert", ["0.7", "0.7"]), "expert")
+    (old,) = paired_comparison(_rows("sac", ["0.7"]), "sac", _rows("expert", ["0.6"]), "expert")
+    assert old["planner_policy"] == "" and old["difference"] == pytest.approx(0.1)
+
+
+def test_evaluate_records_the_policy_of_a_learned_planner_and_none_for_code(tmp_path):
+    result = evaluate(EvaluationConfig(episodes=1, planners=("expert", "sac"), viewpoints=("top",)), progress=False)
+    assert {row["planner"]: row["policy"] for row in result.rows} == {"expert": "", "sac": "data/sac-v1/seed0/policy.zip"}
+    text = write_csv(result.rows, tmp_path / "rows.csv", ROW_FIELDS).read_text()
+    assert "data/sac-v1/seed0/policy.zip" in text

@@ -174,6 +174,9 @@ def test_evaluate_a_policy_file(tmp_path):
         return [(r["planner"], r["path_length"], r["final_distance"]) for r in csv.DictReader(path.open())]
 
     assert len(moves(by_file)) == 2 and moves(by_file) == moves(by_seed)
+    # each row names the policy it ran, so the seeds of one planner name stay apart in the CSVs
+    for path in (by_file, by_seed):
+        assert {r["policy"] for r in csv.DictReader(path.open())} == {"data/sac-v1/seed1/policy.zip"}
     result, output = invoke("evaluate", "--episodes", "1", "-p", "sac", "--policy", str(tmp_path / "none.zip"))
     assert result.exit_code == 2 and "none.zip" in output
     result, output = invoke("evaluate", "--episodes", "1", "-p", "sac", "--policy", str(seed1), "--policy-seed", "1")
