@@ -44,8 +44,10 @@ def compare_command(
                       number(row["reference_mean"]), number(row["difference"], "+"), number(row["standard_error"]),
                       f"{100 * row['success_rate']:.0f}%")
     if comparison:
-        ran = {name: comparison[0][key] for name, key in ((planner, "planner_policy"), (reference, "reference_policy"))}
-        table.caption = "; ".join(f"{name}: {policy}" for name, policy in ran.items() if policy) or None
+        # two seeds of one planner share its name: say which side ran which policy
+        ran = ((f"{planner} (planner)", comparison[0]["planner_policy"]),
+               (f"{reference} (reference)", comparison[0]["reference_policy"]))
+        table.caption = "; ".join(f"{side}: {policy}" for side, policy in ran if policy) or None
     Console(file=console.file, width=max(console.width, 120)).print(table)
     if out is not None:
         console.print(f"[green]wrote[/] {write_csv(comparison, out, COMPARISON_FIELDS)}")

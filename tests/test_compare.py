@@ -126,3 +126,17 @@ def test_evaluate_records_the_policy_of_a_learned_planner_and_none_for_code(tmp_
     assert {row["planner"]: row["policy"] for row in result.rows} == {"expert": "", "sac": "data/sac-v1/seed0/policy.zip"}
     text = write_csv(result.rows, tmp_path / "rows.csv", ROW_FIELDS).read_text()
     assert "data/sac-v1/seed0/policy.zip" in text
+
+
+def test_the_command_says_which_side_ran_which_policy_when_both_share_a_name(tmp_path):
+    """Two seeds of one planner compared: the caption names the planner's and the reference's policy."""
+    fields = ("planner", "viewpoint", "seed", "success", "legibility_to_goal_equal", "policy")
+    seed0 = [{**row, "policy": "data/sac-v1/seed0/policy.zip"} for row in _rows("sac", ["0.7", "0.6"])]
+    seed1 = [{**row, "policy": "data/sac-v1/seed1/policy.zip"} for row in _rows("sac", ["0.6", "0.5"])]
+    paths = [write_csv(rows, tmp_path / f"{name}.csv", fields) for name, rows in (("s0", seed0), ("s1", seed1))]
+    result = CliRunner().invoke(app, ["compare", str(paths[1]), "-p", "sac", "--against", str(paths[0]),
+                                      "--reference", "sac"], env={"COLUMNS": "200"})
+    assert result.exit_code == 0, result.output
+    text = " ".join(result.output.split())
+    assert "sac (planner): data/sac-v1/seed1/policy.zip" in text
+    assert "sac (reference): data/sac-v1/seed0/policy.zip" in text

@@ -12,7 +12,8 @@ import planners.sac
 from app.cli import app
 from planners.registry import PLANNER_NAMES, planner_class
 from planners.sac import SACPlanner
-from planners.sac_runs import TRAINING_KEYS, default_run_dir, recorded_env, run_differences
+from planners.sac_runs import TRAINING_KEYS, default_run_dir, recorded_env, recorded_settings, run_differences
+from robot.paths import shipped_root
 
 SAC_PLANNERS = [name for name in PLANNER_NAMES
                 if issubclass(planner_class(name), SACPlanner) and not name.startswith("rlmix")]
@@ -40,12 +41,20 @@ def test_each_sac_planners_train_hint_retrains_its_shipped_run(name, monkeypatch
     run = planner.default_policy.parent
     if recorded_env(run) is None:
         pytest.skip(f"{run} records no run (nothing shipped to compare the hint with)")
+    monkeypatch.chdir(shipped_root())  # a hint's --out is relative to the repository, as the README runs it
     caught = trained_by(planner.train_hint, monkeypatch)
-    config = caught["config"]
+    config, recorded = caught["config"], recorded_settings(run)
     folder = caught["out_dir"] or default_run_dir(config.env, caught["seed"], demos=bool(config.demonstrations))
     assert folder.resolve() == run.resolve(), (name, planner.train_hint)
     differing = run_differences(config.env, run, {key: getattr(config, key) for key in TRAINING_KEYS})
     assert differing == [], (name, planner.train_hint, differing)
+    assert caught["seed"] == recorded.get("seed", 0) == 0, (name, planner.train_hint)
+    # what shapes the run's curve and its stopping point, where the hint names it
+    for key in ("eval_every", "eval_episodes"):
+        if key in recorded:
+            assert getattr(config, key) == recorded[key], (name, key, planner.train_hint)
+    if caught["steps"] is not None:
+        assert caught["steps"] == recorded["steps"], (name, planner.train_hint)
 
 
 def test_the_continuous_legible_planner_runs_the_w150_continuous_run():
