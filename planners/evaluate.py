@@ -5,7 +5,8 @@ Scenarios are ``Scenario.sample(seed, viewpoint=...)`` with seeds from ``Evaluat
 planner plans for the scenario's (true) viewpoint; RL-Mix is built to tell its policy the other
 one, while every metric here uses the true viewpoint - the one the clip is filmed from.
 
-Metrics per episode (one CSV row each; the summary averages them per planner and viewpoint):
+Metrics per episode (one CSV row each; the summary averages them per planner and viewpoint and
+names the policy its episodes ran):
 
 - ``success``: the tool tip came within the success tolerance (``robot.trajectory.SUCCESS_TOLERANCE``, 2 cm) of the
   goal; ``success_10cm``: within 10 cm (the paper's code's threshold);
@@ -63,7 +64,7 @@ SUMMARY_FIELDS = ("planner", "viewpoint", "episodes", "success_rate", "success_r
                   "path_length", "min_projected_distraction", "legibility", "legibility_to_goal",
                   "legibility_equal", "legibility_to_goal_equal", "peak_joint_speed", "peak_tool_speed",
                   "within_limits_rate", "retimed_rate", "native_peak_joint_speed", "native_peak_tool_speed",
-                  "failed_episodes")
+                  "failed_episodes", "policy")
 # What an episode measures of its motion (empty in the row of an episode that has none): the
 # summary's means and its peaks.
 MEANS = ("time_to_goal", "path_length", "min_projected_distraction", "legibility", "legibility_to_goal",
@@ -237,6 +238,7 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             "within_limits_rate": mean("within_limits"),
             "retimed_rate": mean("retimed"),
             "failed_episodes": len(group) - len(measured),
+            "policy": "; ".join(sorted({r.get("policy") or "" for r in group} - {""})),
         })
     return summary
 

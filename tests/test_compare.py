@@ -126,6 +126,8 @@ def test_evaluate_records_the_policy_of_a_learned_planner_and_none_for_code(tmp_
     assert {row["planner"]: row["policy"] for row in result.rows} == {"expert": "", "sac": "data/sac-v1/seed0/policy.zip"}
     text = write_csv(result.rows, tmp_path / "rows.csv", ROW_FIELDS).read_text()
     assert "data/sac-v1/seed0/policy.zip" in text
+    assert {row["planner"]: row["policy"] for row in result.summary} == {"expert": "",
+                                                                      "sac": "data/sac-v1/seed0/policy.zip"}
 
 
 def test_the_command_says_which_side_ran_which_policy_when_both_share_a_name(tmp_path):
