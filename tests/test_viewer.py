@@ -33,6 +33,7 @@ class _FailsMidwayPlanner:
     with a bug would): zero torques rolled out with robot.rollout, then an error."""
 
     name = FAILS_MIDWAY
+    streamed_steps = 0  # states handed to the viewer's on_step, over every instance
 
     def plan(self, scenario, on_step=None):
         from robot.env import LegibleReachEnv
@@ -41,6 +42,7 @@ class _FailsMidwayPlanner:
         def step(info):
             if on_step is not None:
                 on_step(info)
+                _FailsMidwayPlanner.streamed_steps += 1
             if info["time"] > 0.6:  # 15 steps, streamed over 75 ms at the fixture's 8x
                 raise RuntimeError("the simulation became unstable")
 
@@ -194,15 +196,18 @@ def test_broken_planner_is_reported_and_the_motion_kept(session, client):
 
 def test_a_plan_failing_midway_is_reported_and_the_motion_shown_before_comes_back(viewer, session, client):
     shown = session.state.trajectory
-    mark = client.mark()
+    mark, streamed_before = client.mark(), _FailsMidwayPlanner.streamed_steps
     client.set_value("Planner", FAILS_MIDWAY)
     client.click("Plan now")
     text = _markdown_after(client, mark, "kept", timeout=30.0)
     assert "could not plan" in text and "the simulation became unstable" in text
     viewer.worker.wait_idle()
+    # it streamed a part of its motion before failing: counted where the viewer took it, since
+    # viser may drop a node's superseded updates before they reach a slow client
+    assert _FailsMidwayPlanner.streamed_steps - streamed_before >= 1
     streamed = [len(m["props"]["points"]) // 6 for m in client.snapshot()[mark:]
                 if m["type"] == "LineSegmentsMessage" and m["name"] == "/paths/path"]
-    assert min(streamed) < len(shown) - 1  # it streamed a part of its motion before failing
+    assert streamed and streamed[-1] == len(shown) - 1  # and the last path drawn is the kept motion's
     assert session.state.trajectory is shown
     time.sleep(0.2)
     assert np.allclose(client.last_path("/paths/path"), shown.tip_positions, atol=1e-6)
