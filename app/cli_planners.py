@@ -224,7 +224,8 @@ def train_sac_command(
     legibility_progress_rule: str | None = typer.Option(
         None, help="how that term pays a step: score (default; folder data/sac-legible-score/), arc (progress "
                    "along the path; data/sac-legible-arc/), trapezoid (data/sac-legible-trapezoid/) or end "
-                   "(the first rule; data/sac-legible-progress/)"),
+                   "(the first rule; data/sac-legible-progress/); arc-approach: as arc, the path counted only where "
+                   "the tool tip comes closer to the goal than ever (data/sac-legible-arc-approach/)"),
     goal_distance_cap: float | None = typer.Option(
         None, help="cap Eq. 1's goal term at this many metres and shape the rest (robot.reward), so that a "
                    "longer path is not charged by the second; folder data/sac-legible-arc-capped/ with the arc rule"),

@@ -43,6 +43,10 @@ SHIPPED = {
     # ... the same with the progress term undiscounted over its first 25 steps.
     "sac-undiscounted": "planners.sac_variants:SACUndiscountedPlanner",
     "rlmix-undiscounted": "planners.sac_variants:RLMixUndiscountedPlanner",
+    # ... the same, its progress term's path counted only where the tool tip comes closer than ever
+    # (the "arc-approach" rule: jitter beside the goal is not paid again).
+    "sac-approach": "planners.sac_variants:SACApproachPlanner",
+    "rlmix-approach": "planners.sac_variants:RLMixApproachPlanner",
     # ... with the goal term capped at 2 cm and shaped, and gamma 0.99: time no longer trades
     # against legibility (robot.reward's goal_distance_cap).
     "sac-capped": "planners.sac_variants:SACCappedPlanner",

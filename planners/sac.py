@@ -42,6 +42,7 @@ from planners.sac_runs import (  # noqa: F401 (RUN_FOLDERS, RUN_CONFIG, ...: whe
     check_run_folder,
     check_start_from,
     default_run_dir,
+    recorded_env,
     recorded_settings,
     run_env_config,
 )
@@ -188,7 +189,8 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
                              "hold another run of this kind)")
     out_dir = Path(out_dir) if out_dir else default_run_dir(config.env, seed, demos=bool(config.demonstrations))
     check_run_folder(config.env, out_dir, resume, {key: getattr(config, key) for key in TRAINING_KEYS})
-    source = check_start_from(start_from, out_dir, resume, config) if start_from is not None else None
+    source, reward_changes = check_start_from(start_from, out_dir, resume, config) if start_from is not None \
+        else (None, [])
     out_dir.mkdir(parents=True, exist_ok=True)
     buffer_path = out_dir / REPLAY_BUFFER  # compact (planners.replay_store): shipped with the checkpoint
     curve_path = out_dir / "curve.csv"
@@ -214,7 +216,18 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
             for stale in (*(out_dir / name for name in (*selection_files(), "checkpoint.zip", "policy.zip",
                                                           LEGACY_REPLAY_BUFFER)), buffer_path, curve_path):
                 stale.unlink(missing_ok=True)
-        restore_replay_buffer(model, origin, config.resume_refill)
+        taken = restore_replay_buffer(model, origin, config.resume_refill)
+        if reward_changes and taken:
+            # The source's transitions were paid under its own reward: pay them again under this one.
+            from planners.reward_relabel import relabel_buffer
+
+            recorded = recorded_env(origin)
+            assert recorded is not None  # check_start_from has read it
+            relabelled = relabel_buffer(model.replay_buffer, recorded, config.env)
+            print(f"[sac] {', '.join(reward_changes)} differs from {origin}'s: the rewards of its "
+                  f"{len(relabelled.rewards)} buffered transitions ({relabelled.episodes} episodes) paid again "
+                  f"under this run's (its own reproduced within {relabelled.largest_difference:.1g}; mean change "
+                  f"{relabelled.mean_change:+.3f} a step)", flush=True)
         wall_offset = keep_curve_rows(origin / "curve.csv", curve_path, at_checkpoint, CURVE_COLUMNS)
         remaining = max(0, steps - model.num_timesteps)
         began = f"resuming seed {seed}" if resume else f"starting seed {seed} from {origin}"
@@ -253,7 +266,8 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     model.set_logger(configure_logger(str(log_dir), ["csv"]))
     record = {"seed": seed, "steps": steps, **jsonable(asdict(config))}
     if source is not None:
-        record["started_from"] = {"folder": str(source), "timesteps": at_checkpoint}
+        record["started_from"] = {"folder": str(source), "timesteps": at_checkpoint,
+                                  **({"reward_changed": reward_changes} if reward_changes else {})}
     elif resume and "started_from" in (earlier := recorded_settings(out_dir)):
         record["started_from"] = earlier["started_from"]
     (out_dir / RUN_CONFIG).write_text(json.dumps(record, indent=2))

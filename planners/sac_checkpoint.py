@@ -36,9 +36,9 @@ def refill_replay_buffer(model, steps: int) -> None:
     model.num_timesteps += steps
 
 
-def restore_replay_buffer(model, origin: Path, refill: int) -> None:
-    """Put back the replay buffer saved beside ``origin``'s checkpoint, or refill one with
-    ``refill`` steps of the policy's own actions (``refill_replay_buffer``)."""
+def restore_replay_buffer(model, origin: Path, refill: int) -> bool:
+    """Put back the replay buffer saved beside ``origin``'s checkpoint (True), or refill one with
+    ``refill`` steps of the policy's own actions (``refill_replay_buffer``; False)."""
     buffer_path, legacy = origin / REPLAY_BUFFER, origin / LEGACY_REPLAY_BUFFER
     if buffer_path.exists():
         count = load_replay_buffer(model.replay_buffer, buffer_path)
@@ -49,6 +49,8 @@ def restore_replay_buffer(model, origin: Path, refill: int) -> None:
         print(f"[sac] replay buffer {buffer_path} not found: refilling one with {refill} "
               "steps of the policy's own actions before updates resume")
         refill_replay_buffer(model, refill)
+        return False
+    return True
 
 
 def keep_curve_rows(source: Path, curve_path: Path, timesteps: int, columns: list[str]) -> float:

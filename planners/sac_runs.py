@@ -29,7 +29,8 @@ DATA = shipped("data")
 # (``RewardConfig.path_length_weight``).
 RUN_FOLDERS = {"v1": "sac-v1", "v0": "sac", "legible": "sac-legible", "legible-progress": "sac-legible-progress",
                "legible-progress-trapezoid": "sac-legible-trapezoid", "legible-progress-score": "sac-legible-score",
-               "legible-progress-arc": "sac-legible-arc", "legible-progress-arc-goal-cap": "sac-legible-arc-capped",
+               "legible-progress-arc": "sac-legible-arc", "legible-progress-arc-approach": "sac-legible-arc-approach",
+               "legible-progress-arc-goal-cap": "sac-legible-arc-capped",
                "legible-progress-arc-goal-cap-path": "sac-legible-arc-capped-path",
                "legible-progress-arc-goal-cap-pull-path": "sac-legible-arc-capped-pull-path",
                "continuous": "sac-continuous", "continuous-legible-progress-score": "sac-continuous-score"}
@@ -157,6 +158,11 @@ TRAINING_KEYS = ("gamma", "learning_rate", "batch_size", "buffer_size", "tau", "
 # would belong to another reward). (Measured in session 16: precise gamma-0.95 policies started at
 # 0.99 lost their precision within 15K steps, with or without fitting the critics first.)
 START_FROM_KEYS = ("learning_rate", "gamma")
+# Reward fields a run started from another may change: how the progress term measures progress.
+# The source's buffered rewards were paid by its rule: the new run pays them again under its own
+# (``planners.reward_relabel``, which first checks that the source's config reproduces them), and
+# replays its demonstrations under it; a source without a buffer is refilled under the new reward.
+START_FROM_REWARD_FIELDS = ("reward.legibility_progress_rule",)
 # The env field that follows the learner's gamma (the CLI sets it so); it changes no reward while
 # the goal term is uncapped and the progress term's discount uncompensated.
 GAMMA_FOLLOWER = "reward.shaping_discount"
@@ -196,12 +202,12 @@ def run_differences(env: EnvConfig, folder: str | Path, training: dict[str, Any]
     return differing
 
 
-def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config: Any) -> Path:
+def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config: Any) -> tuple[Path, list[str]]:
     """The run folder a new run starts from, checked before anything is written: it has a
     checkpoint, and was trained on this env with the same demonstrations and the settings that
     shape the networks (all but ``START_FROM_KEYS``: the learning rate and, where the reward does
-    not discount, gamma); raises
-    ``RunFolderError`` saying what is wrong."""
+    not discount, gamma; and ``START_FROM_REWARD_FIELDS``); raises ``RunFolderError`` saying what
+    is wrong. Returns the folder and the reward fields that differ (its buffer is then not taken)."""
     source = Path(start_from)
     if resume:
         raise RunFolderError("--start-from begins a new run from another run's checkpoint; --resume continues the "
@@ -221,11 +227,13 @@ def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config
         raise RunFolderError(f"{source}'s rewards were computed with its own gamma (the capped goal term's shaping, "
                              "or the progress term's compensation, discounts): a run started from it cannot change "
                              "gamma")
+    reward_changes = [name for name in differing if name in START_FROM_REWARD_FIELDS]
+    differing = [name for name in differing if name not in START_FROM_REWARD_FIELDS]
     if differing:
         raise RunFolderError(f"{source} was trained on another env or with other settings ({', '.join(differing)} "
-                             f"differ); a run started from it keeps all but {', '.join(START_FROM_KEYS)}: give "
-                             "that run's options")
-    return source
+                             f"differ); a run started from it keeps all but {', '.join(START_FROM_KEYS)} (and "
+                             f"{', '.join(START_FROM_REWARD_FIELDS)}): give that run's options")
+    return source, reward_changes
 
 
 def _same(a: Any, b: Any) -> bool:

@@ -28,6 +28,13 @@ UNDISCOUNTED_POLICY = DATA / UNDISCOUNTED_RUN / "seed0" / "policy.zip"
 UNDISCOUNTED_TRAIN_HINT = ("legible train sac --seed 0 --eval-episodes 40 --legibility-progress-weight 300 "
                            "--legibility-progress-rule arc --undiscounted-progress --undiscounted-progress-steps 25 "
                            f"--demos data/demos-views --out data/{UNDISCOUNTED_RUN}/seed0 --steps 200000")
+APPROACH_RUN = "sac-legible-arc-approach-w300-demos-undiscounted25"  # --out: started from UNDISCOUNTED_RUN
+APPROACH_POLICY = DATA / APPROACH_RUN / "seed0" / "policy.zip"
+# Its second stage: its first is UNDISCOUNTED_TRAIN_HINT to 150K (the checkpoint it starts from).
+APPROACH_TRAIN_HINT = ("legible train sac --seed 0 --eval-episodes 40 --legibility-progress-weight 300 "
+                       "--legibility-progress-rule arc-approach --undiscounted-progress --undiscounted-progress-steps 25 "
+                       f"--demos data/demos-views --start-from data/{UNDISCOUNTED_RUN}/seed0 "
+                       f"--out data/{APPROACH_RUN}/seed0 --steps 200000")
 CAPPED_POLICY = DATA / (RUN_FOLDERS["legible-progress-arc-goal-cap"] + DEMOS_SUFFIX) / "seed0" / "policy.zip"
 CAPPED_TRAIN_HINT = ("legible train sac --seed 0 --gamma 0.99 --legibility-progress-weight 150 "
                      "--legibility-progress-rule arc --goal-distance-cap 0.02 --demos data/demos-views")
@@ -109,6 +116,18 @@ class SACUndiscountedPlanner(SACPlanner):
     train_hint = UNDISCOUNTED_TRAIN_HINT
 
 
+class SACApproachPlanner(SACPlanner):
+    """``sac-undiscounted`` with the progress term's ``"arc-approach"`` rule: the path counted as
+    progress only where the tool tip comes closer to the goal than ever, so that jitter or a loop
+    beside the goal is not paid again (beyond the paper). Trained from ``sac-undiscounted``'s 150K
+    checkpoint, its 150K buffered transitions paid again under the new rule
+    (``planners.reward_relabel``), 50K steps more (200K in all, as ``sac-undiscounted``)."""
+
+    name = "sac-approach"
+    default_policy = APPROACH_POLICY
+    train_hint = APPROACH_TRAIN_HINT
+
+
 class SACCappedPlanner(SACPlanner):
     """``sac-arc-demos`` with Eq. 1's goal term capped at 2 cm and shaped
     (``RewardConfig.goal_distance_cap``) and gamma 0.99, so that neither the goal term nor the
@@ -156,4 +175,5 @@ RLMixArcPlanner = ablation_of(SACArcPlanner, "RLMixArcPlanner")
 RLMixArcDemosPlanner = ablation_of(SACArcDemosPlanner, "RLMixArcDemosPlanner")
 RLMixArcW300DemosPlanner = ablation_of(SACArcW300DemosPlanner, "RLMixArcW300DemosPlanner")
 RLMixUndiscountedPlanner = ablation_of(SACUndiscountedPlanner, "RLMixUndiscountedPlanner")
+RLMixApproachPlanner = ablation_of(SACApproachPlanner, "RLMixApproachPlanner")
 RLMixCappedPlanner = ablation_of(SACCappedPlanner, "RLMixCappedPlanner")

@@ -65,7 +65,9 @@ progress is weighted as legibility under equal timing weights it (early progress
 the belief, taken as linear over the step, is integrated against that weight; ``"end"`` is the
 first rule (the belief at the step's end, progress weighted uniformly), kept for its runs;
 ``"arc"`` measures the progress along the path travelled (s / (s + d_goal)), as equal timing
-times it, instead of by the goal distance. With ``RewardConfig.progress_discount_compensation``
+times it, instead of by the goal distance; ``"arc-approach"`` counts in s only the steps that
+bring the tool tip closer to the goal than ever, so that jitter or a loop near the goal is not
+paid as progress. With ``RewardConfig.progress_discount_compensation``
 (off by default) the term pays the episode's step k (from 0) times gamma^-k
 (``info["progress_compensation"]``), so that the learner's discount does not weigh the path's
 early progress above its later progress.
@@ -102,7 +104,7 @@ from robot.files import tuples_from_json
 from robot.legibility import goal_probabilities
 from robot.limits import XARM6_LIMITS, ArmLimits
 from robot.model import EFFORT_LIMITS, START_QPOS, forward_kinematics, joint_limits, load_model, rotation_angle
-from robot.reward import RewardConfig, progress_payment, remaining_progress, reward_from_quantities
+from robot.reward import ARC_RULES, RewardConfig, progress_payment, remaining_progress, reward_from_quantities
 from robot.scenario import Scenario, ScenarioSampling, sample_scenario
 from robot.trajectory import PAPER_SUCCESS_TOLERANCE, SUCCESS_TOLERANCE
 from robot.viewpoint import Viewpoint
@@ -282,8 +284,10 @@ class LegibleReachEnv(gym.Env):
         self._start_d_goal = max(float(np.linalg.norm(self._goal - self.data.site_xpos[self._tip_site])), 1e-6)
         self._best_remaining = 1.0
         self._last_belief = 0.5  # the observer's belief before the tool tip has moved
-        # The "arc" rule's s (the path travelled) and the path term's last tool-tip position.
+        # The arc rules' s (the path travelled) and the path term's last tool-tip position; the
+        # closest the tool tip has come, for "arc-approach", which counts only steps that beat it.
         self._last_tip, self._travelled = self.data.site_xpos[self._tip_site].copy(), 0.0
+        self._closest_d_goal = self._start_d_goal
         self._last_d_goal = self._start_d_goal  # the capped goal term's shaping starts from here
         self._objects_view = self.scenario.viewpoint.project(np.array([self._goal, self._distraction]))
         return self._observe()
@@ -347,6 +351,24 @@ class LegibleReachEnv(gym.Env):
             qvel[:6] = v
             qpos[:6] = q
 
+    def replay_observation(self, obs: np.ndarray) -> dict[str, Any]:
+        """The ``info`` (every reward term) that reaching the state ``obs`` records would give, one
+        step after the reset or the last observation replayed, without running the physics: the
+        joint state and the tool tip's pose are taken from ``obs``, the episode's bookkeeping (the
+        progress term's path, closest distance and belief) goes on as ``step`` would. For rewards
+        of recorded transitions under another reward config (``planners.reward_relabel``)."""
+        if self.scenario is None:
+            raise RuntimeError("call reset() before replay_observation()")
+        obs = np.asarray(obs, dtype=float)
+        self.data.qpos[:6] = obs[0:6]
+        self.data.qvel[:6] = obs[6:12] / self.config.velocity_scale
+        self.data.site_xpos[self._tip_site] = obs[12:15]
+        matrix = np.empty(9)
+        mujoco.mju_quat2Mat(matrix, obs[15:19] / np.linalg.norm(obs[15:19]))
+        self.data.site_xmat[self._tip_site] = matrix
+        self._steps += 1
+        return self._observe()[1]
+
     # ------------------------------------------------------------------ helpers
     def tool_tip(self) -> tuple[np.ndarray, np.ndarray]:
         """Tool-tip position and orientation quaternion (w, x, y, z), as fresh arrays."""
@@ -369,10 +391,13 @@ class LegibleReachEnv(gym.Env):
         d_goal = math.sqrt(float(to_goal @ to_goal))
         reward = self.config.reward
         belief = progress = paid = step_travel = None
-        if reward.path_length_weight or (reward.legibility_progress_weight and reward.legibility_progress_rule == "arc"):
+        rule = reward.legibility_progress_rule
+        if reward.path_length_weight or (reward.legibility_progress_weight and rule in ARC_RULES):
             step_travel = math.dist(tip, self._last_tip)
-            self._travelled += step_travel
+            if rule != "arc-approach" or d_goal < self._closest_d_goal:
+                self._travelled += step_travel
             self._last_tip = tip.copy()
+        self._closest_d_goal = min(self._closest_d_goal, d_goal)
         if reward.needs_goal_belief:
             path = np.stack([self._start_tip_view, self._viewpoint.project(tip)])
             belief = float(goal_probabilities(path, self._objects_view, reward.legibility_rationality)[1, 0])

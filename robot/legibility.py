@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robot.reward import progress_payment, remaining_progress
+from robot.reward import approach_travel, progress_payment, remaining_progress
 from robot.trajectory import Trajectory
 from robot.viewpoint import Viewpoint
 
@@ -76,7 +76,7 @@ def progress_legibility(trajectory: Trajectory, viewpoint: Viewpoint | None = No
                         config: LegibilityConfig = LegibilityConfig(), until: int | None = None,
                         rule: str = "score") -> float:
     """The integral of (P(G* | S -> Q) - 0.5) over the progress towards the goal, each stretch of
-    progress counted once (rho = d_goal / d_goal(start), or along the path for ``"arc"``:
+    progress counted once (rho = d_goal / d_goal(start), or along the path for the arc rules:
     ``robot.reward.remaining_progress``; progress = the drop of rho below its smallest value so
     far, weighted by ``rule``'s measure, ``robot.reward.progress_payment``):
     what the env's progress legibility term pays over the trajectory, per unit of its weight.
@@ -85,7 +85,8 @@ def progress_legibility(trajectory: Trajectory, viewpoint: Viewpoint | None = No
     end = None if until is None else until + 1
     tips = trajectory.tip_positions[:end]
     distance = np.linalg.norm(tips - np.asarray(trajectory.scenario.goal), axis=1)
-    travelled = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tips, axis=0), axis=1))])
+    steps = np.linalg.norm(np.diff(tips, axis=0), axis=1)
+    travelled = approach_travel(distance, steps) if rule == "arc-approach" else np.concatenate([[0.0], np.cumsum(steps)])
     best = np.minimum.accumulate(remaining_progress(rule, distance, float(distance[0]), travelled))
     paid, made = progress_payment(rule, probs[:len(best) - 1], probs[1:len(best)], best[:-1], best[1:])
     return float(np.sum((paid - 0.5) * made))

@@ -48,6 +48,13 @@ the progress. ``legibility_progress_rule`` says how (``PROGRESS_RULES``):
   above is the smallest 1 - sigma so far. A path whose first stretch goes across rather than
   towards the goal gains belief per unit of goal distance cheaply but late in time; ``"score"``
   pays it for that and ``"arc"`` does not (docs/planners.md).
+* ``"arc-approach"``: as ``"arc"``, but s counts only the travel of steps that bring the tool tip
+  closer to the goal than it has been (``approach_travel``). Under ``"arc"`` any motion lengthens
+  s, so a tool tip that jitters a few centimetres from the goal, or loops and comes back, lowers
+  d_goal / (s + d_goal) on its return and is paid again for ground it had covered (measured on
+  ``sac-undiscounted``: up to 6 of return after step 20 for hovering 2-4 cm off the goal, paid 3.6
+  times over by the discount compensation; docs/planners.md). A path that approaches all the way
+  (the expert's, a legible arc) is measured as under ``"arc"``.
 
 A third option changes Eq. 1's goal term so that it no longer charges a path by the second
 (``goal_distance_cap``, None by default: Eq. 1 as published). Eq. 1 charges a1 * d_goal every
@@ -113,7 +120,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-PROGRESS_RULES = ("score", "trapezoid", "end", "arc")
+PROGRESS_RULES = ("score", "trapezoid", "end", "arc", "arc-approach")
+# The rules that measure progress along the path travelled, s / (s + d_goal).
+ARC_RULES = ("arc", "arc-approach")
 
 
 @dataclass(frozen=True)
@@ -205,19 +214,28 @@ def _score_measure(done):
 
 def remaining_progress(rule: str, d_goal, start_d_goal: float, travelled=0.0):
     """rho, the share of the way still to go that a progress rule pays for reducing: d_goal over
-    its start value, or for ``"arc"`` 1 - s / (s + d_goal) with s the path ``travelled`` so far
-    (floats or arrays)."""
+    its start value, or for the arc rules 1 - s / (s + d_goal) with s the path ``travelled`` so far
+    (for ``"arc-approach"``, ``approach_travel``'s; floats or arrays)."""
     d_goal = np.asarray(d_goal, float)
-    if rule == "arc":
+    if rule in ARC_RULES:
         travelled = np.asarray(travelled, float)
         return d_goal / np.maximum(travelled + d_goal, 1e-9)
     return d_goal / max(float(start_d_goal), 1e-6)
 
 
+def approach_travel(d_goal, step_travel):
+    """The path s the ``"arc-approach"`` rule counts after each sample: the cumulative travel of
+    the steps that end closer to the goal than every sample before them (``d_goal`` per sample,
+    the first the start; ``step_travel[k]`` the distance moved from sample k to k + 1)."""
+    d_goal, step_travel = np.asarray(d_goal, float), np.asarray(step_travel, float)
+    closer = d_goal[1:] < np.minimum.accumulate(d_goal)[:-1]
+    return np.concatenate([[0.0], np.cumsum(np.where(closer, step_travel, 0.0))])
+
+
 def progress_measure(done, rule: str = "score"):
     """M(sigma): the weight a progress rule gives the first ``done`` (sigma, in [0, 1]) of the
     progress towards the goal; M(0) = 0, M(1) = 1. Works on floats and arrays."""
-    if rule in ("score", "arc"):
+    if rule in ("score", *ARC_RULES):
         return _score_measure(done)[0]
     if rule in ("trapezoid", "end"):
         return np.clip(done, 0.0, 1.0)
@@ -231,11 +249,11 @@ def progress_payment(rule: str, belief_before, belief_after, best_before, best_a
 
     ``"end"`` pays at ``belief_after``. The other rules take the belief as linear in the progress
     over the step and integrate it against M exactly: the trapezoidal rule where M is uniform,
-    and, for ``"score"`` and ``"arc"``, close to ``belief_before`` on the steep first stretch, so that one long
+    and, for ``"score"`` and the arc rules, close to ``belief_before`` on the steep first stretch, so that one long
     (fast) first step is not paid at the belief it ends with for progress M counts as early."""
     before, after = np.asarray(belief_before, float), np.asarray(belief_after, float)
     done_before, done_after = 1.0 - np.asarray(best_before, float), 1.0 - np.asarray(best_after, float)
-    if rule not in ("score", "arc"):
+    if rule not in ("score", *ARC_RULES):
         made = np.maximum(progress_measure(done_after, rule) - progress_measure(done_before, rule), 0.0)
         # "end" pays at the step's end; "trapezoid" (M uniform) weighs each end a half.
         return (after if rule == "end" else 0.5 * (before + after)), made

@@ -8,6 +8,7 @@ import hashlib
 import json
 from dataclasses import replace
 
+import numpy as np
 import pytest
 from stable_baselines3 import SAC
 from typer.testing import CliRunner
@@ -192,3 +193,48 @@ def test_the_cli_explains_a_refused_start_from(tmp_path):
                                       "--out", str(tmp_path / "run"), "--steps", "100"])
     assert result.exit_code != 0
     assert "no checkpoint to start from" in " ".join(result.output.split())
+
+
+def test_a_start_from_may_change_the_progress_rule_and_pays_the_sources_transitions_again_under_it(tmp_path, capsys):
+    """How the progress term measures progress (``START_FROM_REWARD_FIELDS``) may change: the
+    source's buffered transitions are kept and their rewards paid again under the new rule
+    (``planners.reward_relabel``), and ``config.json`` records what changed; without a source
+    buffer the refill is under the new reward. The term's weight may not change (the test above)."""
+    from planners.reward_relabel import relabel_rewards
+
+    arc = replace(TINY, env=EnvConfig(reward=RewardConfig(legibility_progress_weight=300.0,
+                                                            legibility_progress_rule="arc")))
+    source = tmp_path / "arc" / "seed0"
+    train_sac(seed=0, steps=150, out_dir=source, config=arc, progress_bar=False)
+    before = _digests(source)
+    approach = replace(arc, resume_refill=50,
+                       env=EnvConfig(reward=RewardConfig(legibility_progress_weight=300.0,
+                                                         legibility_progress_rule="arc-approach")))
+    out = tmp_path / "approach" / "seed0"
+    train_sac(seed=0, steps=250, out_dir=out, config=approach, start_from=source, progress_bar=False)
+    printed = capsys.readouterr().out
+    assert "reward.legibility_progress_rule differs" in printed and "paid again under this run's" in printed
+    assert f"starting seed 0 from {source} at 150 steps; 100 to go" in printed
+    assert _digests(source) == before
+    source_buffer = SAC.load(source / "checkpoint.zip", device="cpu").replay_buffer
+    load_replay_buffer(source_buffer, source / "replay_buffer.npz")
+    model = SAC.load(out / "checkpoint.zip", device="cpu")
+    load_replay_buffer(model.replay_buffer, out / "replay_buffer.npz")
+    assert model.replay_buffer.size() == 250  # the source's 150 and this run's 100
+    kept = slice(0, source_buffer.size())
+    assert np.array_equal(model.replay_buffer.observations[kept], source_buffer.observations[kept])
+    expected = relabel_rewards(source_buffer.observations[kept], source_buffer.next_observations[kept],
+                               source_buffer.rewards[kept], source_buffer.dones[kept], arc.env, approach.env)
+    assert np.array_equal(model.replay_buffer.rewards[kept], expected.rewards)
+    record = json.loads((out / "config.json").read_text())
+    assert record["started_from"] == {"folder": str(source), "timesteps": 150,
+                                      "reward_changed": ["reward.legibility_progress_rule"]}
+    assert record["env"]["reward"]["legibility_progress_rule"] == "arc-approach"
+    train_sac(seed=0, steps=300, out_dir=out, resume=True, config=approach, progress_bar=False)  # resumes on its own
+    assert SAC.load(out / "checkpoint.zip", device="cpu").num_timesteps == 300
+
+    (source / "replay_buffer.npz").unlink()  # a source without its buffer: refilled under the new reward
+    refilled = tmp_path / "refilled" / "seed0"
+    train_sac(seed=0, steps=300, out_dir=refilled, config=approach, start_from=source, progress_bar=False)
+    printed = capsys.readouterr().out
+    assert "100 to go after 50 refilled" in printed and "paid again" not in printed
