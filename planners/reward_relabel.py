@@ -55,12 +55,19 @@ def _viewpoint_of(encoding: np.ndarray, candidates: dict[str, np.ndarray]) -> Vi
                        "observation")
 
 
-def episode_bounds(dones: np.ndarray) -> list[tuple[int, int]]:
-    """(first row, row after the last) of each episode: rows up to and including a done."""
-    count = len(np.asarray(dones).reshape(-1))
+def episode_bounds(dones: np.ndarray, observations: np.ndarray | None = None,
+                   next_observations: np.ndarray | None = None) -> list[tuple[int, int]]:
+    """(first row, row after the last) of each episode: rows up to and including a done, and,
+    given the observations, up to a row whose next observation is not the following row's (an
+    episode cut short where a run stopped and resumed from a reset)."""
+    done = np.asarray(dones).reshape(-1) > 0.5
+    count = len(done)
     if count == 0:
         return []
-    ends = (np.flatnonzero(np.asarray(dones).reshape(-1) > 0.5) + 1).tolist()
+    if observations is not None and next_observations is not None:
+        following = np.asarray(next_observations).reshape(count, -1)[:-1]
+        done[:-1] |= np.any(following != np.asarray(observations).reshape(count, -1)[1:], axis=1)
+    ends = (np.flatnonzero(done) + 1).tolist()
     if not ends or ends[-1] != count:
         ends.append(count)  # a last episode not yet ended
     return list(zip([0, *ends[:-1]], ends, strict=True))
@@ -89,7 +96,7 @@ def relabel_rewards(observations: np.ndarray, next_observations: np.ndarray, rew
                            "is not in the observation, so its rewards cannot be recomputed")
     before, after = LegibleReachEnv(recorded), LegibleReachEnv(wanted)
     again, new = np.empty(len(recorded_rewards)), np.empty(len(recorded_rewards))
-    bounds = episode_bounds(dones)
+    bounds = episode_bounds(dones, observations, next_observations)
     for start, end in bounds:
         again[start:end] = _episode_rewards(before, observations[start:end], next_observations[start:end], candidates)
         new[start:end] = _episode_rewards(after, observations[start:end], next_observations[start:end], candidates)

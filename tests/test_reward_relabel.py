@@ -56,3 +56,15 @@ def test_a_buffer_whose_rewards_the_recorded_config_does_not_pay_is_refused():
 def test_episodes_are_told_apart_by_their_dones_and_a_last_unfinished_one_is_kept():
     assert episode_bounds(np.array([0, 0, 1, 0, 1, 0])) == [(0, 3), (3, 5), (5, 6)]
     assert episode_bounds(np.array([0, 0])) == [(0, 2)]
+    # An episode cut short (a run stopped and resumed from a reset) has no done: its next
+    # observation is not the following row's.
+    observations = np.array([[0.0], [1.0], [2.0], [9.0], [10.0]])
+    following = np.array([[1.0], [2.0], [3.0], [10.0], [11.0]])
+    assert episode_bounds(np.zeros(5), observations, following) == [(0, 3), (3, 5)]
+
+
+def test_an_episode_cut_short_is_relabelled_from_its_own_start():
+    observations, following, rewards, dones = _collect(ARC, episodes=2)
+    cut = np.r_[0:25, 40:80]  # the first episode stopped after 25 steps, the next one from its reset
+    relabelled = relabel_rewards(observations[cut], following[cut], rewards[cut], dones[cut], ARC, ARC)
+    assert relabelled.episodes == 2 and relabelled.largest_difference < 1e-4
