@@ -40,7 +40,21 @@ def learning_curves_title(root: Path, curves: dict[str, list[dict[str, float]]],
     last_steps = [int(rows[-1]["timesteps"]) for rows in curves.values()]
     if min(last_steps) < max(last_steps):
         title += f" (all {len(curves)} up to {min(last_steps) // 1000}K steps, fewer beyond)"
+    for step, source in sorted(set(started_from(root, curves).values())):
+        title += f"; continued at {step // 1000}K from {source} (the curve before is that run's)"
     return textwrap.fill(title, width)
+
+
+def started_from(root: Path, curves: dict[str, list[dict[str, float]]]) -> dict[str, tuple[int, str]]:
+    """Each run under ``root`` that began from another run's checkpoint (``--start-from``):
+    (the step it began at, the source's folder of runs), from its ``config.json``. Its curve up
+    to that step is the source's (``keep_curve_rows``)."""
+    out = {}
+    for run in curves:
+        began = recorded_settings(root / run).get("started_from")
+        if isinstance(began, dict) and "timesteps" in began:
+            out[run] = (int(began["timesteps"]), str(Path(str(began.get("folder", "?"))).parent))
+    return out
 
 
 def steps_to_target(rows: list[dict[str, float]], target: float = 0.95,
@@ -100,6 +114,9 @@ def plot_learning_curves(root: Path = DEFAULT_CURVES_ROOT, out: Path | None = No
     axes[1].plot(steps, mean, color="#d9822b", linestyle="--", label="within 10 cm (paper's code)")
     axes[1].legend(loc="lower right")
     axes[1].set_ylim(-0.02, 1.02)
+    for step in sorted({step for step, _ in started_from(root, curves).values()}):
+        for ax in axes:  # where the runs began from another's checkpoint
+            ax.axvline(step, color="0.4", linestyle=":", linewidth=1)
     axes[1].set_xlabel("environment steps")
     axes[0].set_title(learning_curves_title(root, curves))
     fig.tight_layout()

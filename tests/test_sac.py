@@ -265,6 +265,12 @@ def test_learning_curves_are_titled_with_the_env_and_the_reward_the_runs_trained
     del config["env"]["version"]
     (old / "config.json").write_text(json.dumps(config))
     assert title(tmp_path).startswith("SAC on LegibleReach-v0 (Eq. 1),")
+    # A run begun from another's checkpoint: its curve up to there is the source's.
+    config = json.loads((scored / "config.json").read_text())
+    config["started_from"] = {"folder": "data/sac-legible-arc/seed0", "timesteps": 150000}
+    (scored / "config.json").write_text(json.dumps(config))
+    assert title(scored.parent).endswith("; continued at 150K from data/sac-legible-arc (the curve before is that "
+                                         "run's)")
 
 
 def test_the_title_says_fewer_seeds_only_where_one_stopped_early_and_fits_the_figure(tmp_path):
