@@ -73,12 +73,17 @@ def episode_bounds(dones: np.ndarray, observations: np.ndarray | None = None,
     return list(zip([0, *ends[:-1]], ends, strict=True))
 
 
-def _episode_rewards(env: LegibleReachEnv, observations: np.ndarray, next_observations: np.ndarray,
-                     candidates: dict[str, np.ndarray]) -> np.ndarray:
+def _episode_rewards(envs: tuple[LegibleReachEnv, ...], observations: np.ndarray, next_observations: np.ndarray,
+                     candidates: dict[str, np.ndarray]) -> list[np.ndarray]:
+    """One episode's rewards under each of ``envs``' reward configs, its scene read from its first
+    observation."""
     first = observations[0].astype(float)
     scenario = Scenario(tuple(first[19:22]), tuple(first[22:25]), _viewpoint_of(first[33:36], candidates))
-    env.reset(options={"scenario": scenario, "qpos": first[0:6]})
-    return np.array([env.replay_observation(obs)["reward"] for obs in next_observations])
+    paid = []
+    for env in envs:
+        env.reset(options={"scenario": scenario, "qpos": first[0:6]})
+        paid.append(np.array([env.replay_observation(obs)["reward"] for obs in next_observations]))
+    return paid
 
 
 def relabel_rewards(observations: np.ndarray, next_observations: np.ndarray, rewards: np.ndarray,
@@ -88,18 +93,18 @@ def relabel_rewards(observations: np.ndarray, next_observations: np.ndarray, rew
     recorded under ``recorded``. Raises ``RelabelError`` where they are not reproduced."""
     observations, next_observations = observations.reshape(len(observations), -1), next_observations.reshape(
         len(next_observations), -1)
-    recorded_rewards = np.asarray(rewards, float).reshape(-1)
-    names = tuple(dict.fromkeys((*recorded.sampling.viewpoints, *wanted.sampling.viewpoints)))
-    candidates = {name: Viewpoint.preset(name).encoding() for name in names}
     if recorded.sampling.viewpoint_range is not None or wanted.sampling.viewpoint_range is not None:
         raise RelabelError("a run on continuous viewpoints: the perspective distance of an episode's viewpoint "
                            "is not in the observation, so its rewards cannot be recomputed")
-    before, after = LegibleReachEnv(recorded), LegibleReachEnv(wanted)
+    recorded_rewards = np.asarray(rewards, float).reshape(-1)
+    names = tuple(dict.fromkeys((*recorded.sampling.viewpoints, *wanted.sampling.viewpoints)))
+    candidates = {name: Viewpoint.preset(name).encoding() for name in names}
+    envs = (LegibleReachEnv(recorded), LegibleReachEnv(wanted))
     again, new = np.empty(len(recorded_rewards)), np.empty(len(recorded_rewards))
     bounds = episode_bounds(dones, observations, next_observations)
     for start, end in bounds:
-        again[start:end] = _episode_rewards(before, observations[start:end], next_observations[start:end], candidates)
-        new[start:end] = _episode_rewards(after, observations[start:end], next_observations[start:end], candidates)
+        again[start:end], new[start:end] = _episode_rewards(envs, observations[start:end],
+                                                            next_observations[start:end], candidates)
     difference = np.abs(again - recorded_rewards)
     reproduced = float(np.mean(difference <= REPRODUCED_TOLERANCE)) if len(difference) else 1.0
     if reproduced < MOST_ROWS:

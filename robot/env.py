@@ -397,7 +397,7 @@ class LegibleReachEnv(gym.Env):
             if rule != "arc-approach" or d_goal < self._closest_d_goal:
                 self._travelled += step_travel
             self._last_tip = tip.copy()
-        self._closest_d_goal = min(self._closest_d_goal, d_goal)
+            self._closest_d_goal = min(self._closest_d_goal, d_goal)
         if reward.needs_goal_belief:
             path = np.stack([self._start_tip_view, self._viewpoint.project(tip)])
             belief = float(goal_probabilities(path, self._objects_view, reward.legibility_rationality)[1, 0])
