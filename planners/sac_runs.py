@@ -26,10 +26,12 @@ DATA = shipped("data")
 # (Eq. 1, and with the progress term under the score rule); "-goal-cap": with the capped, shaped
 # goal term (``RewardConfig.goal_distance_cap``; "-goal-cap-pull" with its shaping scaled,
 # ``goal_shaping_weight``); "-path": with the cost per metre of path
-# (``RewardConfig.path_length_weight``).
+# (``RewardConfig.path_length_weight``); "-precision": with the bonus for holding the tool tip on the
+# goal (``RewardConfig.goal_precision_weight``).
 RUN_FOLDERS = {"v1": "sac-v1", "v0": "sac", "legible": "sac-legible", "legible-progress": "sac-legible-progress",
                "legible-progress-trapezoid": "sac-legible-trapezoid", "legible-progress-score": "sac-legible-score",
                "legible-progress-arc": "sac-legible-arc", "legible-progress-arc-approach": "sac-legible-arc-approach",
+               "legible-progress-arc-precision": "sac-legible-arc-precision",
                "legible-progress-arc-goal-cap": "sac-legible-arc-capped",
                "legible-progress-arc-goal-cap-path": "sac-legible-arc-capped-path",
                "legible-progress-arc-goal-cap-pull-path": "sac-legible-arc-capped-pull-path",
@@ -62,6 +64,8 @@ def run_kind(env: EnvConfig) -> str:
         kind += "-path"
     if env.reward.progress_discount_compensation:
         kind += "-undiscounted"
+    if env.reward.goal_precision_weight:
+        kind += "-precision"
     if env.sampling.viewpoint_range is not None:
         kind = "continuous" if kind == "v1" else f"continuous-{kind}"
     if kind not in RUN_FOLDERS:
@@ -90,6 +94,9 @@ def describe_training(env: EnvConfig, settings: dict[str, Any] | None = None) ->
         words += ", progress term undiscounted"
         if reward.progress_compensation_steps is not None:
             words += f" over its first {reward.progress_compensation_steps} steps"
+    if reward.goal_precision_weight:
+        words += (f", precision bonus {reward.goal_precision_weight:g} within "
+                  f"{reward.goal_precision_radius * 100:g} cm")
     if env.sampling.viewpoint_range is not None:
         words += ", continuous viewpoints"
     settings = settings or {}
@@ -158,11 +165,13 @@ TRAINING_KEYS = ("gamma", "learning_rate", "batch_size", "buffer_size", "tau", "
 # would belong to another reward). (Measured in session 16: precise gamma-0.95 policies started at
 # 0.99 lost their precision within 15K steps, with or without fitting the critics first.)
 START_FROM_KEYS = ("learning_rate", "gamma")
-# Reward fields a run started from another may change: how the progress term measures progress.
+# Reward fields a run started from another may change: how the progress term measures progress,
+# and the bonus for holding the tool tip on the goal.
 # The source's buffered rewards were paid by its rule: the new run pays them again under its own
 # (``planners.reward_relabel``, which first checks that the source's config reproduces them), and
 # replays its demonstrations under it; a source without a buffer is refilled under the new reward.
-START_FROM_REWARD_FIELDS = ("reward.legibility_progress_rule",)
+START_FROM_REWARD_FIELDS = ("reward.legibility_progress_rule", "reward.goal_precision_weight",
+                            "reward.goal_precision_radius")
 # The env field that follows the learner's gamma (the CLI sets it so); it changes no reward while
 # the goal term is uncapped and the progress term's discount uncompensated.
 GAMMA_FOLLOWER = "reward.shaping_discount"

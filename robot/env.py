@@ -59,6 +59,9 @@ towards the goal, but a step away from it costs a1 * c however far, so a longer 
 path is not charged by the second (``robot.reward``).
 ``RewardConfig.path_length_weight`` (0 by default) adds ``reward_path`` = -w_path times the
 distance the tool tip moved in the step: the path's length is charged, not its duration.
+``RewardConfig.goal_precision_weight`` (0 by default) adds ``reward_goal_precision`` =
+w_prec * max(0, 1 - d_goal / r_prec), a bounded bonus for holding the tool tip within
+``goal_precision_radius`` (3 cm) of the goal, where Eq. 1's goal term pulls too weakly to settle it.
 
 How the progress term pays a step is ``RewardConfig.legibility_progress_rule``: by default the
 progress is weighted as legibility under equal timing weights it (early progress counts most) and
@@ -83,7 +86,8 @@ Version history:
   (``EnvConfig.limits``, ``limit_margin``). The sampler checks the projected goal-distraction
   separation on the scene it returns (after mirroring). Optional legibility reward terms (per
   step; per unit of progress), both off by default; an optional capped, shaped goal term (off by
-  default); an optional cost per metre of the tool tip's path (off by default).
+  default); an optional cost per metre of the tool tip's path (off by default); an optional bonus
+  for holding the tool tip on the goal (off by default).
 * v0: the motor model only (torque-speed line, joints peak near 3.3 rad/s, the tool tip up to
   about 1.9 m/s); ``EnvConfig.v0()``. Policies trained before v1 name no version in their
   ``config.json`` and run on v0.

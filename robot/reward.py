@@ -108,6 +108,20 @@ a wander. The ``"arc"`` rule's progress s / (s + d_goal) grows with the path tra
 without Eq. 1's cost per step a long wander where the observer leans towards the goal is paid as
 progress (docs/planners.md measured a 2-3 m wander collecting 90% of the expert's progress term).
 
+A fifth option pays for holding the tool tip on the goal (``goal_precision_weight``, 0 by
+default: off):
+
+    r_precision = w_prec * max(0, 1 - d_goal' / r_prec)                    (every step)
+
+a bounded bonus, w_prec on the goal and falling linearly to 0 at ``goal_precision_radius`` (3 cm
+by default), as dm_control's reaching tasks pay a tolerance around their target. Eq. 1's goal term
+pulls with a1 = 6 per metre, 0.06 a step per centimetre, which under torque control at 25 Hz is
+too weak a slope to settle the tip within 2 cm rather than hover 2-4 cm off it (measured on
+``sac-undiscounted``: 90-100% of episodes come within 2 cm, only 57-80% end there;
+docs/planners.md); the bonus's slope inside r_prec is w_prec / r_prec (67 per metre at w_prec = 2).
+It reads only the goal distance, so it does not change how the path is paid before the last few
+centimetres, though, paid per step, it adds to Eq. 1's reward for arriving early.
+
 ``bench/bench_reward_proxy.py`` measures how well each rule's integral stands for legibility to
 the goal under equal timing (docs/planners.md). Progress made where the observer leans towards
 the distraction (P < 0.5) costs reward. Every term is returned by name so the env can put it in ``info`` (as Gymnasium's
@@ -145,6 +159,8 @@ class RewardConfig:
     # undiscounted from the start)
     progress_discount_compensation: bool = False
     progress_compensation_steps: int | None = None  # compensate the first N steps only (None: every step)
+    goal_precision_weight: float = 0.0  # beyond the paper; w_prec of r_precision, per step on the goal (0 = off)
+    goal_precision_radius: float = 0.03  # r_prec, metres: where the precision bonus falls to 0
 
     def __post_init__(self) -> None:
         if self.legibility_weight < 0 or self.legibility_progress_weight < 0:
@@ -164,6 +180,10 @@ class RewardConfig:
             raise ValueError("goal_shaping_weight scales the capped goal term's shaping: it needs goal_distance_cap")
         if not self.path_length_weight >= 0:
             raise ValueError(f"path_length_weight must be >= 0 per metre (0 = off), got {self.path_length_weight}")
+        if not self.goal_precision_weight >= 0:
+            raise ValueError(f"goal_precision_weight must be >= 0 per step (0 = off), got {self.goal_precision_weight}")
+        if not self.goal_precision_radius > 0:
+            raise ValueError(f"goal_precision_radius must be positive metres, got {self.goal_precision_radius}")
         if self.progress_discount_compensation and not self.legibility_progress_weight:
             raise ValueError("progress_discount_compensation compensates the progress term's discount: it needs "
                              "legibility_progress_weight")
@@ -270,6 +290,14 @@ def progress_payment(rule: str, belief_before, belief_after, best_before, best_a
     return before + towards_end * (after - before), made
 
 
+def goal_precision_bonus(d_goal, config: RewardConfig):
+    """r_precision: ``goal_precision_weight`` on the goal, falling linearly to 0 at
+    ``goal_precision_radius`` and 0 beyond it (floats or arrays)."""
+    share = np.maximum(1.0 - np.asarray(d_goal, float) / config.goal_precision_radius, 0.0)
+    value = config.goal_precision_weight * share
+    return float(value) if np.ndim(value) == 0 else value
+
+
 def indicator_penalty(x: float, threshold: float) -> float:
     """g(x, y) of Eq. 2: -1 when x <= y, else 0."""
     return -1.0 if x <= threshold else 0.0
@@ -310,6 +338,8 @@ def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, heigh
         if step_travel is None or step_travel < 0:
             raise ValueError(f"the path term needs the distance the tool tip moved in the step, got {step_travel}")
         terms["reward_path"] = -config.path_length_weight * step_travel
+    if config.goal_precision_weight:
+        terms["reward_goal_precision"] = goal_precision_bonus(d_goal, config)
     if config.legibility_weight:
         if goal_belief is None:
             raise ValueError("the legibility term needs the observer's goal belief")
