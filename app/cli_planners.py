@@ -241,6 +241,9 @@ def train_sac_command(
                    "--goal-precision-radius (robot.reward; 0 = off)"),
     goal_precision_radius: float | None = typer.Option(
         None, help="with --goal-precision-weight: metres from the goal where the bonus falls to 0 (0.03)"),
+    goal_precision_rule: str | None = typer.Option(
+        None, help="with --goal-precision-weight: hold (default: paid every step by the goal distance) or closest "
+                   "(paid once per new closest approach, so not for arriving early)"),
     undiscounted_progress: bool = typer.Option(
         False, help="pay the progress term's step k at gamma^-k, so that its return from the start is the path's "
                     "progress integral whatever the policy's speed (robot.reward; needs --legibility-progress-weight "
@@ -276,8 +279,9 @@ def train_sac_command(
         env_options = _given(torque_scale=torque_scale, start_noise=start_noise)
         if max_joint_speed is not None:
             env_options["max_joint_speed"] = max_joint_speed if max_joint_speed > 0 else None
-        if goal_precision_radius is not None and not goal_precision_weight:
-            raise ValueError("--goal-precision-radius needs --goal-precision-weight (the bonus is off without it)")
+        if (goal_precision_radius is not None or goal_precision_rule is not None) and not goal_precision_weight:
+            raise ValueError("--goal-precision-radius and --goal-precision-rule need --goal-precision-weight "
+                             "(the bonus is off without it)")
         if legibility_progress_rule is not None and not legibility_progress_weight:
             raise ValueError("--legibility-progress-rule needs --legibility-progress-weight (the term is off without it)")
         reward_options = _given(legibility_weight=legibility_weight, legibility_progress_weight=legibility_progress_weight,
@@ -285,7 +289,8 @@ def train_sac_command(
                                 goal_shaping_weight=goal_shaping_weight, path_length_weight=path_length_weight,
                                 progress_discount_compensation=undiscounted_progress or None,
                                 progress_compensation_steps=undiscounted_progress_steps,
-                                goal_precision_weight=goal_precision_weight, goal_precision_radius=goal_precision_radius)
+                                goal_precision_weight=goal_precision_weight, goal_precision_radius=goal_precision_radius,
+                                goal_precision_rule=goal_precision_rule)
         if reward_options:
             env_options["reward"] = RewardConfig(**reward_options, **_given(shaping_discount=gamma))
         if continuous_views:

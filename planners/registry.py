@@ -47,6 +47,9 @@ SHIPPED = {
     # (the "arc-approach" rule: jitter beside the goal is not paid again).
     "sac-approach": "planners.sac_variants:SACApproachPlanner",
     "rlmix-approach": "planners.sac_variants:RLMixApproachPlanner",
+    # ... the same (rule "arc"), with a bonus for holding the tool tip within 3 cm of the goal.
+    "sac-precision": "planners.sac_variants:SACPrecisionPlanner",
+    "rlmix-precision": "planners.sac_variants:RLMixPrecisionPlanner",
     # ... with the goal term capped at 2 cm and shaped, and gamma 0.99: time no longer trades
     # against legibility (robot.reward's goal_distance_cap).
     "sac-capped": "planners.sac_variants:SACCappedPlanner",

@@ -27,11 +27,12 @@ DATA = shipped("data")
 # goal term (``RewardConfig.goal_distance_cap``; "-goal-cap-pull" with its shaping scaled,
 # ``goal_shaping_weight``); "-path": with the cost per metre of path
 # (``RewardConfig.path_length_weight``); "-precision": with the bonus for holding the tool tip on the
-# goal (``RewardConfig.goal_precision_weight``).
+# goal (``RewardConfig.goal_precision_weight``; "-closest" paid once per new closest approach).
 RUN_FOLDERS = {"v1": "sac-v1", "v0": "sac", "legible": "sac-legible", "legible-progress": "sac-legible-progress",
                "legible-progress-trapezoid": "sac-legible-trapezoid", "legible-progress-score": "sac-legible-score",
                "legible-progress-arc": "sac-legible-arc", "legible-progress-arc-approach": "sac-legible-arc-approach",
                "legible-progress-arc-precision": "sac-legible-arc-precision",
+               "legible-progress-arc-closest": "sac-legible-arc-closest",
                "legible-progress-arc-goal-cap": "sac-legible-arc-capped",
                "legible-progress-arc-goal-cap-path": "sac-legible-arc-capped-path",
                "legible-progress-arc-goal-cap-pull-path": "sac-legible-arc-capped-pull-path",
@@ -65,7 +66,7 @@ def run_kind(env: EnvConfig) -> str:
     if env.reward.progress_discount_compensation:
         kind += "-undiscounted"
     if env.reward.goal_precision_weight:
-        kind += "-precision"
+        kind += "-precision" if env.reward.goal_precision_rule == "hold" else "-closest"
     if env.sampling.viewpoint_range is not None:
         kind = "continuous" if kind == "v1" else f"continuous-{kind}"
     if kind not in RUN_FOLDERS:
@@ -97,6 +98,8 @@ def describe_training(env: EnvConfig, settings: dict[str, Any] | None = None) ->
     if reward.goal_precision_weight:
         words += (f", precision bonus {reward.goal_precision_weight:g} within "
                   f"{reward.goal_precision_radius * 100:g} cm")
+        if reward.goal_precision_rule != "hold":
+            words += f" ({reward.goal_precision_rule} rule)"
     if env.sampling.viewpoint_range is not None:
         words += ", continuous viewpoints"
     settings = settings or {}
@@ -171,7 +174,7 @@ START_FROM_KEYS = ("learning_rate", "gamma")
 # (``planners.reward_relabel``, which first checks that the source's config reproduces them), and
 # replays its demonstrations under it; a source without a buffer is refilled under the new reward.
 START_FROM_REWARD_FIELDS = ("reward.legibility_progress_rule", "reward.goal_precision_weight",
-                            "reward.goal_precision_radius")
+                            "reward.goal_precision_radius", "reward.goal_precision_rule")
 # The env field that follows the learner's gamma (the CLI sets it so); it changes no reward while
 # the goal term is uncapped and the progress term's discount uncompensated.
 GAMMA_FOLLOWER = "reward.shaping_discount"

@@ -35,6 +35,13 @@ APPROACH_TRAIN_HINT = ("legible train sac --seed 0 --eval-episodes 40 --legibili
                        "--legibility-progress-rule arc-approach --undiscounted-progress --undiscounted-progress-steps 25 "
                        f"--demos data/demos-views --start-from data/{UNDISCOUNTED_RUN}/seed0 "
                        f"--out data/{APPROACH_RUN}/seed0 --steps 200000")
+PRECISION_RUN = "sac-legible-arc-w300-demos-undiscounted25-precision"  # --out: started from UNDISCOUNTED_RUN
+PRECISION_POLICY = DATA / PRECISION_RUN / "seed0" / "policy.zip"
+# Its second stage, as APPROACH_TRAIN_HINT's: from UNDISCOUNTED_RUN's 150K checkpoint.
+PRECISION_TRAIN_HINT = ("legible train sac --seed 0 --eval-episodes 40 --legibility-progress-weight 300 "
+                        "--legibility-progress-rule arc --undiscounted-progress --undiscounted-progress-steps 25 "
+                        f"--goal-precision-weight 2 --demos data/demos-views --start-from data/{UNDISCOUNTED_RUN}/seed0 "
+                        f"--out data/{PRECISION_RUN}/seed0 --steps 200000")
 CAPPED_POLICY = DATA / (RUN_FOLDERS["legible-progress-arc-goal-cap"] + DEMOS_SUFFIX) / "seed0" / "policy.zip"
 CAPPED_TRAIN_HINT = ("legible train sac --seed 0 --gamma 0.99 --legibility-progress-weight 150 "
                      "--legibility-progress-rule arc --goal-distance-cap 0.02 --demos data/demos-views")
@@ -128,6 +135,18 @@ class SACApproachPlanner(SACPlanner):
     train_hint = APPROACH_TRAIN_HINT
 
 
+class SACPrecisionPlanner(SACPlanner):
+    """``sac-undiscounted`` with a bonus for holding the tool tip on the goal
+    (``RewardConfig.goal_precision_weight`` 2 a step, linear to 0 at 3 cm), where Eq. 1's goal term
+    pulls too weakly to settle it (beyond the paper). Trained from ``sac-undiscounted``'s 150K
+    checkpoint, its 150K buffered transitions paid again with the bonus
+    (``planners.reward_relabel``), 50K steps more (200K in all, as ``sac-undiscounted``)."""
+
+    name = "sac-precision"
+    default_policy = PRECISION_POLICY
+    train_hint = PRECISION_TRAIN_HINT
+
+
 class SACCappedPlanner(SACPlanner):
     """``sac-arc-demos`` with Eq. 1's goal term capped at 2 cm and shaped
     (``RewardConfig.goal_distance_cap``) and gamma 0.99, so that neither the goal term nor the
@@ -176,4 +195,5 @@ RLMixArcDemosPlanner = ablation_of(SACArcDemosPlanner, "RLMixArcDemosPlanner")
 RLMixArcW300DemosPlanner = ablation_of(SACArcW300DemosPlanner, "RLMixArcW300DemosPlanner")
 RLMixUndiscountedPlanner = ablation_of(SACUndiscountedPlanner, "RLMixUndiscountedPlanner")
 RLMixApproachPlanner = ablation_of(SACApproachPlanner, "RLMixApproachPlanner")
+RLMixPrecisionPlanner = ablation_of(SACPrecisionPlanner, "RLMixPrecisionPlanner")
 RLMixCappedPlanner = ablation_of(SACCappedPlanner, "RLMixCappedPlanner")

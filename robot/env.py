@@ -61,7 +61,9 @@ path is not charged by the second (``robot.reward``).
 distance the tool tip moved in the step: the path's length is charged, not its duration.
 ``RewardConfig.goal_precision_weight`` (0 by default) adds ``reward_goal_precision`` =
 w_prec * max(0, 1 - d_goal / r_prec), a bounded bonus for holding the tool tip within
-``goal_precision_radius`` (3 cm) of the goal, where Eq. 1's goal term pulls too weakly to settle it.
+``goal_precision_radius`` (3 cm) of the goal, where Eq. 1's goal term pulls too weakly to settle it;
+with ``goal_precision_rule="closest"`` it is paid once, for each new closest approach (its sum over
+an episode w_prec * max(0, 1 - min d_goal / r_prec)), so that it does not pay for arriving early.
 
 How the progress term pays a step is ``RewardConfig.legibility_progress_rule``: by default the
 progress is weighted as legibility under equal timing weights it (early progress counts most) and
@@ -396,12 +398,13 @@ class LegibleReachEnv(gym.Env):
         reward = self.config.reward
         belief = progress = paid = step_travel = None
         rule = reward.legibility_progress_rule
+        closest_before = self._closest_d_goal
         if reward.path_length_weight or (reward.legibility_progress_weight and rule in ARC_RULES):
             step_travel = math.dist(tip, self._last_tip)
-            if rule != "arc-approach" or d_goal < self._closest_d_goal:
+            if rule != "arc-approach" or d_goal < closest_before:
                 self._travelled += step_travel
             self._last_tip = tip.copy()
-            self._closest_d_goal = min(self._closest_d_goal, d_goal)
+        self._closest_d_goal = min(closest_before, d_goal)
         if reward.needs_goal_belief:
             path = np.stack([self._start_tip_view, self._viewpoint.project(tip)])
             belief = float(goal_probabilities(path, self._objects_view, reward.legibility_rationality)[1, 0])
@@ -414,7 +417,7 @@ class LegibleReachEnv(gym.Env):
             self._best_remaining, self._last_belief = best, belief
         info = reward_from_quantities(d_goal, math.hypot(offset[0], offset[1]),
                                       rotation_angle(quat, self._goal_quat), float(tip[2]), reward, belief, progress,
-                                      paid, self._last_d_goal, step_travel, max(self._steps - 1, 0))
+                                      paid, self._last_d_goal, step_travel, max(self._steps - 1, 0), closest_before)
         self._last_d_goal = d_goal
         info["is_success"] = d_goal <= self.config.success_tolerance
         info["is_success_10cm"] = d_goal <= self.config.paper_success_tolerance

@@ -120,7 +120,15 @@ too weak a slope to settle the tip within 2 cm rather than hover 2-4 cm off it (
 ``sac-undiscounted``: 90-100% of episodes come within 2 cm, only 57-80% end there;
 docs/planners.md); the bonus's slope inside r_prec is w_prec / r_prec (67 per metre at w_prec = 2).
 It reads only the goal distance, so it does not change how the path is paid before the last few
-centimetres, though, paid per step, it adds to Eq. 1's reward for arriving early.
+centimetres, though, paid per step (``goal_precision_rule`` ``"hold"``, the default), it adds to
+Eq. 1's reward for arriving early: every step sooner on the goal earns w_prec more (measured:
+paths less legible by 0.003-0.011; docs/planners.md). The rule ``"closest"`` pays it once instead,
+for each new closest approach, as the progress term pays progress:
+
+    r_precision = w_prec * (B(min(d_best, d_goal')) - B(d_best)),   B(d) = max(0, 1 - d / r_prec)
+
+with d_best the smallest goal distance before the step, so that its sum over an episode is
+w_prec * B(closest approach): a function of how close the path comes, not of when or for how long.
 
 ``bench/bench_reward_proxy.py`` measures how well each rule's integral stands for legibility to
 the goal under equal timing (docs/planners.md). Progress made where the observer leans towards
@@ -135,6 +143,8 @@ from dataclasses import dataclass
 import numpy as np
 
 PROGRESS_RULES = ("score", "trapezoid", "end", "arc", "arc-approach")
+# How the precision bonus pays: every step by the goal distance, or once per new closest approach.
+PRECISION_RULES = ("hold", "closest")
 # The rules that measure progress along the path travelled, s / (s + d_goal).
 ARC_RULES = ("arc", "arc-approach")
 
@@ -161,6 +171,7 @@ class RewardConfig:
     progress_compensation_steps: int | None = None  # compensate the first N steps only (None: every step)
     goal_precision_weight: float = 0.0  # beyond the paper; w_prec of r_precision, per step on the goal (0 = off)
     goal_precision_radius: float = 0.03  # r_prec, metres: where the precision bonus falls to 0
+    goal_precision_rule: str = "hold"  # how the bonus pays (PRECISION_RULES)
 
     def __post_init__(self) -> None:
         if self.legibility_weight < 0 or self.legibility_progress_weight < 0:
@@ -184,6 +195,9 @@ class RewardConfig:
             raise ValueError(f"goal_precision_weight must be >= 0 per step (0 = off), got {self.goal_precision_weight}")
         if not self.goal_precision_radius > 0:
             raise ValueError(f"goal_precision_radius must be positive metres, got {self.goal_precision_radius}")
+        if self.goal_precision_rule not in PRECISION_RULES:
+            raise ValueError(f"goal_precision_rule must be one of {', '.join(PRECISION_RULES)}, "
+                             f"got {self.goal_precision_rule!r}")
         if self.progress_discount_compensation and not self.legibility_progress_weight:
             raise ValueError("progress_discount_compensation compensates the progress term's discount: it needs "
                              "legibility_progress_weight")
@@ -291,8 +305,8 @@ def progress_payment(rule: str, belief_before, belief_after, best_before, best_a
 
 
 def goal_precision_bonus(d_goal, config: RewardConfig):
-    """r_precision: ``goal_precision_weight`` on the goal, falling linearly to 0 at
-    ``goal_precision_radius`` and 0 beyond it (floats or arrays)."""
+    """B times its weight: ``goal_precision_weight`` on the goal, falling linearly to 0 at
+    ``goal_precision_radius`` and 0 beyond it (floats or arrays); the ``"hold"`` rule's r_precision."""
     share = np.maximum(1.0 - np.asarray(d_goal, float) / config.goal_precision_radius, 0.0)
     value = config.goal_precision_weight * share
     return float(value) if np.ndim(value) == 0 else value
@@ -307,7 +321,7 @@ def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, heigh
                            config: RewardConfig = RewardConfig(), goal_belief: float | None = None,
                            progress: float | None = None, progress_belief: float | None = None,
                            previous_d_goal: float | None = None, step_travel: float | None = None,
-                           step: int | None = None) -> dict[str, float]:
+                           step: int | None = None, previous_closest_d_goal: float | None = None) -> dict[str, float]:
     """Eq. 1 from its four raw quantities (the env computes them once per step and shares
     them with the observation), plus the legibility terms from the observer's ``goal_belief``
     when their weights are set; ``progress`` is the progress measure this step makes and
@@ -316,7 +330,8 @@ def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, heigh
     the distance before the step; with ``path_length_weight`` set, the path term charges
     ``step_travel``, the distance the tool tip moved in the step; with
     ``progress_discount_compensation``, ``step`` (0 for the episode's first) sets the progress
-    term's factor gamma^-step."""
+    term's factor gamma^-step; under the ``"closest"`` precision rule ``previous_closest_d_goal`` is
+    the smallest goal distance before the step."""
     cap = config.goal_distance_cap
     extra: dict[str, float] = {}
     reward_goal = -config.goal_weight * (d_goal if cap is None else min(d_goal, cap))
@@ -339,7 +354,13 @@ def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, heigh
             raise ValueError(f"the path term needs the distance the tool tip moved in the step, got {step_travel}")
         terms["reward_path"] = -config.path_length_weight * step_travel
     if config.goal_precision_weight:
-        terms["reward_goal_precision"] = goal_precision_bonus(d_goal, config)
+        if config.goal_precision_rule == "hold":
+            terms["reward_goal_precision"] = goal_precision_bonus(d_goal, config)
+        else:
+            if previous_closest_d_goal is None:
+                raise ValueError("the precision bonus's closest rule needs the smallest goal distance before the step")
+            terms["reward_goal_precision"] = (goal_precision_bonus(min(previous_closest_d_goal, d_goal), config)
+                                              - goal_precision_bonus(previous_closest_d_goal, config))
     if config.legibility_weight:
         if goal_belief is None:
             raise ValueError("the legibility term needs the observer's goal belief")

@@ -81,3 +81,22 @@ def test_a_run_with_the_bonus_has_its_own_kind_and_may_start_from_one_without_it
     assert relabelled.reproduced == 1.0
     assert np.abs(relabelled.rewards - paid_with_bonus).max() < 1e-4
     assert (paid_with_bonus - rewards).max() > 1.0  # the bonus was paid on these transitions
+
+
+def test_the_closest_rule_pays_each_new_closest_approach_once():
+    """Under ``goal_precision_rule="closest"`` a step earns the bonus's rise from the closest
+    approach before it to the one after it: nothing for holding still or coming back, and over the
+    episode w * B(closest approach), however long the tip stays there."""
+    closest = replace(PLAIN, reward=replace(PRECISE.reward, goal_precision_rule="closest"))
+    infos, _ = _reach_near_the_goal(closest)
+    d_goal = np.array([i["d_goal"] for i in infos])
+    paid = np.array([i["reward_goal_precision"] for i in infos])
+    best = np.minimum.accumulate(d_goal)
+    assert paid.sum() == pytest.approx(2.0 * (1 - best[-1] / 0.03))
+    assert paid == pytest.approx(np.diff(2.0 * np.maximum(1 - np.concatenate([[1.0], best]) / 0.03, 0.0)))
+    assert np.all(paid >= 0) and paid[45:].sum() < 0.01  # settled: holding there earns nothing more
+    hold, _ = _reach_near_the_goal(PRECISE)
+    assert sum(i["reward_goal_precision"] for i in hold) > 10 * paid.sum()  # the hold rule pays every step there
+    assert "closest rule" in describe_training(closest)
+    with pytest.raises(ValueError, match="goal_precision_rule"):
+        RewardConfig(goal_precision_rule="sometimes")
