@@ -28,20 +28,23 @@ UNDISCOUNTED_POLICY = DATA / UNDISCOUNTED_RUN / "seed0" / "policy.zip"
 UNDISCOUNTED_TRAIN_HINT = ("legible train sac --seed 0 --eval-episodes 40 --legibility-progress-weight 300 "
                            "--legibility-progress-rule arc --undiscounted-progress --undiscounted-progress-steps 25 "
                            f"--demos data/demos-views --out data/{UNDISCOUNTED_RUN}/seed0 --steps 200000")
+
+
+def continued_from_undiscounted(run: str, rule: str, options: str = "") -> str:
+    """The second stage of a run begun from ``UNDISCOUNTED_RUN``'s 150K checkpoint (its first is
+    UNDISCOUNTED_TRAIN_HINT to 150K): its reward with the progress ``rule`` and ``options``."""
+    return ("legible train sac --seed 0 --eval-episodes 40 --legibility-progress-weight 300 "
+            f"--legibility-progress-rule {rule} --undiscounted-progress --undiscounted-progress-steps 25 "
+            f"{options + ' ' if options else ''}--demos data/demos-views --start-from data/{UNDISCOUNTED_RUN}/seed0 "
+            f"--out data/{run}/seed0 --steps 200000")
+
+
 APPROACH_RUN = "sac-legible-arc-approach-w300-demos-undiscounted25"  # --out: started from UNDISCOUNTED_RUN
 APPROACH_POLICY = DATA / APPROACH_RUN / "seed0" / "policy.zip"
-# Its second stage: its first is UNDISCOUNTED_TRAIN_HINT to 150K (the checkpoint it starts from).
-APPROACH_TRAIN_HINT = ("legible train sac --seed 0 --eval-episodes 40 --legibility-progress-weight 300 "
-                       "--legibility-progress-rule arc-approach --undiscounted-progress --undiscounted-progress-steps 25 "
-                       f"--demos data/demos-views --start-from data/{UNDISCOUNTED_RUN}/seed0 "
-                       f"--out data/{APPROACH_RUN}/seed0 --steps 200000")
+APPROACH_TRAIN_HINT = continued_from_undiscounted(APPROACH_RUN, "arc-approach")
 PRECISION_RUN = "sac-legible-arc-w300-demos-undiscounted25-precision"  # --out: started from UNDISCOUNTED_RUN
 PRECISION_POLICY = DATA / PRECISION_RUN / "seed0" / "policy.zip"
-# Its second stage, as APPROACH_TRAIN_HINT's: from UNDISCOUNTED_RUN's 150K checkpoint.
-PRECISION_TRAIN_HINT = ("legible train sac --seed 0 --eval-episodes 40 --legibility-progress-weight 300 "
-                        "--legibility-progress-rule arc --undiscounted-progress --undiscounted-progress-steps 25 "
-                        f"--goal-precision-weight 2 --demos data/demos-views --start-from data/{UNDISCOUNTED_RUN}/seed0 "
-                        f"--out data/{PRECISION_RUN}/seed0 --steps 200000")
+PRECISION_TRAIN_HINT = continued_from_undiscounted(PRECISION_RUN, "arc", "--goal-precision-weight 2")
 CAPPED_POLICY = DATA / (RUN_FOLDERS["legible-progress-arc-goal-cap"] + DEMOS_SUFFIX) / "seed0" / "policy.zip"
 CAPPED_TRAIN_HINT = ("legible train sac --seed 0 --gamma 0.99 --legibility-progress-weight 150 "
                      "--legibility-progress-rule arc --goal-distance-cap 0.02 --demos data/demos-views")
