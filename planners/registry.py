@@ -50,6 +50,9 @@ SHIPPED = {
     # ... the same (rule "arc"), with a bonus for holding the tool tip within 3 cm of the goal.
     "sac-precision": "planners.sac_variants:SACPrecisionPlanner",
     "rlmix-precision": "planners.sac_variants:RLMixPrecisionPlanner",
+    # ... the same bonus paid once per new closest approach (not for arriving early).
+    "sac-closest": "planners.sac_variants:SACClosestPlanner",
+    "rlmix-closest": "planners.sac_variants:RLMixClosestPlanner",
     # ... with the goal term capped at 2 cm and shaped, and gamma 0.99: time no longer trades
     # against legibility (robot.reward's goal_distance_cap).
     "sac-capped": "planners.sac_variants:SACCappedPlanner",

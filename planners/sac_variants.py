@@ -45,6 +45,10 @@ APPROACH_TRAIN_HINT = continued_from_undiscounted(APPROACH_RUN, "arc-approach")
 PRECISION_RUN = "sac-legible-arc-w300-demos-undiscounted25-precision"  # --out: started from UNDISCOUNTED_RUN
 PRECISION_POLICY = DATA / PRECISION_RUN / "seed0" / "policy.zip"
 PRECISION_TRAIN_HINT = continued_from_undiscounted(PRECISION_RUN, "arc", "--goal-precision-weight 2")
+CLOSEST_RUN = "sac-legible-arc-w300-demos-undiscounted25-closest"  # --out: started from UNDISCOUNTED_RUN
+CLOSEST_POLICY = DATA / CLOSEST_RUN / "seed0" / "policy.zip"
+CLOSEST_TRAIN_HINT = continued_from_undiscounted(CLOSEST_RUN, "arc",
+                                                 "--goal-precision-weight 10 --goal-precision-rule closest")
 CAPPED_POLICY = DATA / (RUN_FOLDERS["legible-progress-arc-goal-cap"] + DEMOS_SUFFIX) / "seed0" / "policy.zip"
 CAPPED_TRAIN_HINT = ("legible train sac --seed 0 --gamma 0.99 --legibility-progress-weight 150 "
                      "--legibility-progress-rule arc --goal-distance-cap 0.02 --demos data/demos-views")
@@ -150,6 +154,16 @@ class SACPrecisionPlanner(SACPlanner):
     train_hint = PRECISION_TRAIN_HINT
 
 
+class SACClosestPlanner(SACPlanner):
+    """``sac-precision`` with the bonus paid once, for each new closest approach to the goal
+    (``goal_precision_rule="closest"``, weight 10 within 3 cm), so that it pays for how close
+    the path comes and not for arriving early (beyond the paper). Trained as ``sac-precision``."""
+
+    name = "sac-closest"
+    default_policy = CLOSEST_POLICY
+    train_hint = CLOSEST_TRAIN_HINT
+
+
 class SACCappedPlanner(SACPlanner):
     """``sac-arc-demos`` with Eq. 1's goal term capped at 2 cm and shaped
     (``RewardConfig.goal_distance_cap``) and gamma 0.99, so that neither the goal term nor the
@@ -199,4 +213,5 @@ RLMixArcW300DemosPlanner = ablation_of(SACArcW300DemosPlanner, "RLMixArcW300Demo
 RLMixUndiscountedPlanner = ablation_of(SACUndiscountedPlanner, "RLMixUndiscountedPlanner")
 RLMixApproachPlanner = ablation_of(SACApproachPlanner, "RLMixApproachPlanner")
 RLMixPrecisionPlanner = ablation_of(SACPrecisionPlanner, "RLMixPrecisionPlanner")
+RLMixClosestPlanner = ablation_of(SACClosestPlanner, "RLMixClosestPlanner")
 RLMixCappedPlanner = ablation_of(SACCappedPlanner, "RLMixCappedPlanner")
