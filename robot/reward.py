@@ -117,12 +117,12 @@ a bounded bonus, w_prec on the goal and falling linearly to 0 at ``goal_precisio
 by default), as dm_control's reaching tasks pay a tolerance around their target. Eq. 1's goal term
 pulls with a1 = 6 per metre, 0.06 a step per centimetre, which under torque control at 25 Hz is
 too weak a slope to settle the tip within 2 cm rather than hover 2-4 cm off it (measured on
-``sac-undiscounted``: 90-100% of episodes come within 2 cm, only 57-80% end there;
+``sac-undiscounted``: 90-100% of episodes come within 2 cm, only 65-80% end there;
 docs/planners.md); the bonus's slope inside r_prec is w_prec / r_prec (67 per metre at w_prec = 2).
 It reads only the goal distance, so it does not change how the path is paid before the last few
 centimetres, though, paid per step (``goal_precision_rule`` ``"hold"``, the default), it adds to
 Eq. 1's reward for arriving early: every step sooner on the goal earns w_prec more (measured:
-paths less legible by 0.003-0.011; docs/planners.md). The rule ``"closest"`` pays it once instead,
+the paths 0.003-0.005 less legible on average than without it; docs/planners.md). The rule ``"closest"`` pays it once instead,
 for each new closest approach, as the progress term pays progress:
 
     r_precision = w_prec * (B(min(d_best, d_goal')) - B(d_best)),   B(d) = max(0, 1 - d / r_prec)
