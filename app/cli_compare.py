@@ -37,10 +37,11 @@ def compare_command(
         return "-" if math.isnan(value) else f"{value:{sign}.4f}"
 
     table = Table(title=f"{planner} minus {reference}: {metric}, paired by scene")
-    for column in ("view", "pairs", "left out", planner, reference, "difference", "SE", "success 2cm"):
+    for column in ("view", "pairs", "left out", "slowed", planner, reference, "difference", "SE", "success 2cm"):
         table.add_column(column, justify="left" if column == "view" else "right")
     for row in comparison:
-        table.add_row(row["viewpoint"], str(row["pairs"]), str(row["unpaired"]), number(row["planner_mean"]),
+        table.add_row(row["viewpoint"], str(row["pairs"]), str(row["unpaired"]), str(row["slowed"]),
+                      number(row["planner_mean"]),
                       number(row["reference_mean"]), number(row["difference"], "+"), number(row["standard_error"]),
                       f"{100 * row['success_rate']:.0f}%")
     if comparison:

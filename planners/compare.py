@@ -10,7 +10,10 @@ unpaired means could not tell it from noise.
 Per viewpoint, ``paired_comparison`` gives the pairs' count, each planner's mean over the pairs,
 the mean difference (planner minus reference) and its standard error, and the planner's success
 rate over all its episodes there. An episode whose metric is empty on either side (it never
-arrived, or had no motion within the limits) is left out of the pairs and counted.
+arrived, or had no motion within the limits) is left out of the pairs and counted. For an
+equal-timing metric, ``slowed`` counts the pairs where either side's path was played under the
+common time law slowed as a whole (``equal_time_scale`` > 1: too long for the limits at the
+common arrival time; ``planners.evaluate``); CSVs from before session 22 left those empty instead.
 
 An equal-timing metric (``*_equal``) depends on the common arrival time the paths were played at
 (``legible evaluate --arrival-time``), which each row records as ``equal_arrival_time``: two
@@ -32,7 +35,7 @@ from typing import Any
 
 PAIRING = ("viewpoint", "seed")
 DEFAULT_METRIC = "legibility_to_goal_equal"
-COMPARISON_FIELDS = ("planner", "reference", "viewpoint", "metric", "pairs", "unpaired", "planner_mean",
+COMPARISON_FIELDS = ("planner", "reference", "viewpoint", "metric", "pairs", "unpaired", "slowed", "planner_mean",
                      "reference_mean", "difference", "standard_error", "success_rate", "planner_policy",
                      "reference_policy")
 
@@ -60,6 +63,14 @@ def _value(row: dict[str, str], metric: str) -> float:
         return float(row[metric])
     except (TypeError, ValueError):  # empty: never arrived, or no motion within the limits
         return math.nan
+
+
+def _slowed(row: dict[str, str]) -> bool:
+    """Whether the row's path was played under the common time law slowed (``equal_time_scale``)."""
+    try:
+        return float(row.get("equal_time_scale") or 1.0) > 1.0
+    except ValueError:
+        return False
 
 
 def _arrival_times(scenes: dict[tuple[str, str], dict[str, str]]) -> set[float]:
@@ -118,8 +129,9 @@ def paired_comparison(rows: Sequence[dict[str, str]], planner: str, reference_ro
     out = []
     for view in dict.fromkeys(key[0] for key in ours):
         keys = [key for key in shared if key[0] == view]
+        keys = [k for k in keys if not (math.isnan(_value(ours[k], metric)) or math.isnan(_value(theirs[k], metric)))]
         pairs = [(_value(ours[k], metric), _value(theirs[k], metric)) for k in keys]
-        pairs = [(a, b) for a, b in pairs if not (math.isnan(a) or math.isnan(b))]
+        slowed = sum(_slowed(ours[k]) or _slowed(theirs[k]) for k in keys) if metric.endswith("_equal") else 0
         differences = [a - b for a, b in pairs]
         n = len(differences)
         mean = sum(differences) / n if n else math.nan
@@ -127,7 +139,7 @@ def paired_comparison(rows: Sequence[dict[str, str]], planner: str, reference_ro
         episodes = [row for key, row in ours.items() if key[0] == view]
         out.append({
             "planner": planner, "reference": reference, "viewpoint": view, "metric": metric, "pairs": n,
-            "unpaired": len(episodes) - n,
+            "unpaired": len(episodes) - n, "slowed": slowed,
             "planner_mean": sum(a for a, _ in pairs) / n if n else math.nan,
             "reference_mean": sum(b for _, b in pairs) / n if n else math.nan,
             "difference": mean, "standard_error": spread / math.sqrt(n) if n > 1 else math.nan,

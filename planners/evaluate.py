@@ -23,8 +23,13 @@ names the policy its episodes ran):
   planner's path played under one common time law (``robot.timing.equal_timing``: minimum-jerk
   arrival at ``EvaluationConfig.equal_arrival_time`` = 2.4 s, the expert's, held to the 4 s
   episode). The native figure minus the equal-timing one is what the planner's speed adds; the
-  equal-timing figure compares paths alone. Empty when the path cannot be played within the
-  limits in that time. ``equal_arrival_time``: that common arrival time (s), so that
+  equal-timing figure compares paths alone. A path too long to be played within the limits in
+  that time is played under the same law slowed as a whole (arrival and hold) by the least
+  factor that is, ``equal_time_scale`` (1 where the common law was feasible;
+  ``robot.timing.scaled_equal_timing``): a time-weighted score does not change when its time
+  law is slowed uniformly, so the figure is still the path's, and the path is compared rather
+  than left out (before session 22 these were empty: 2-20 of 100 scenes a view for some SAC
+  policies). ``equal_arrival_time``: the common arrival time (s), so that
   ``legible compare`` can refuse to pair equal-timing figures taken at different ones.
 - ``policy``: the trained policy a learned planner ran (``planners.base.policy_of``: SAC's
   policy.zip, BC's model folder, relative to the repository), empty for the expert and the
@@ -59,12 +64,12 @@ ROW_FIELDS = ("planner", "viewpoint", "seed", "success", "success_10cm", "time_t
               "min_projected_distraction", "legibility", "legibility_to_goal", "legibility_equal",
               "legibility_to_goal_equal", "peak_joint_speed", "peak_tool_speed", "within_limits", "retimed",
               "native_peak_joint_speed", "native_peak_tool_speed", "final_distance", "plan_seconds",
-              "equal_arrival_time", "policy", "error")
+              "equal_arrival_time", "equal_time_scale", "policy", "error")
 SUMMARY_FIELDS = ("planner", "viewpoint", "episodes", "success_rate", "success_rate_10cm", "time_to_goal",
                   "path_length", "min_projected_distraction", "legibility", "legibility_to_goal",
                   "legibility_equal", "legibility_to_goal_equal", "peak_joint_speed", "peak_tool_speed",
                   "within_limits_rate", "retimed_rate", "native_peak_joint_speed", "native_peak_tool_speed",
-                  "failed_episodes", "policy")
+                  "failed_episodes", "equal_slowed_episodes", "policy")
 # What an episode measures of its motion (empty in the row of an episode that has none): the
 # summary's means and its peaks.
 MEANS = ("time_to_goal", "path_length", "min_projected_distraction", "legibility", "legibility_to_goal",
@@ -124,7 +129,8 @@ def episode_metrics(trajectory: Trajectory, viewpoint: Viewpoint,
 def failed_episode_metrics(error: str) -> dict[str, Any]:
     """The row of an episode whose planner gave no motion the arm can make: unsuccessful, every
     measured quantity empty, and why."""
-    return {"success": False, "success_10cm": False, **dict.fromkeys((*MEANS, *PEAKS, "final_distance"), math.nan),
+    return {"success": False, "success_10cm": False,
+            **dict.fromkeys((*MEANS, *PEAKS, "final_distance", "equal_time_scale"), math.nan),
             "within_limits": False, "retimed": False, "error": error}
 
 
@@ -139,16 +145,17 @@ def speed_metrics(trajectory: Trajectory) -> dict[str, Any]:
 
 
 def equal_timing_legibility(trajectory: Trajectory, viewpoint: Viewpoint, config: EvaluationConfig) -> dict[str, float]:
-    """Legibility (whole, and to goal) of the planner's path under the common time law; NaN where
-    the path cannot be played within the limits by the common arrival time."""
-    from robot.timing import equal_timing
+    """Legibility (whole, and to goal) of the planner's path under the common time law, slowed as
+    a whole where the path cannot be played within the limits by the common arrival time
+    (``equal_time_scale``); NaN where no time law plays it (say, it leaves a joint range)."""
+    from robot.timing import scaled_equal_timing
 
     try:
-        timed = equal_timing(trajectory, config.equal_arrival_time, config.equal_duration,
-                             tolerance=config.success_tolerance)
+        timed, scale = scaled_equal_timing(trajectory, config.equal_arrival_time, config.equal_duration,
+                                           tolerance=config.success_tolerance)
     except TimingError:
-        return {"legibility_equal": math.nan, "legibility_to_goal_equal": math.nan}
-    return {"legibility_equal": legibility_score(timed, viewpoint),
+        return {"legibility_equal": math.nan, "legibility_to_goal_equal": math.nan, "equal_time_scale": math.nan}
+    return {"equal_time_scale": scale, "legibility_equal": legibility_score(timed, viewpoint),
             "legibility_to_goal_equal": legibility_until_arrival(
                 timed, viewpoint, first_arrival(timed, config.success_tolerance))}
 
@@ -238,6 +245,8 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             "within_limits_rate": mean("within_limits"),
             "retimed_rate": mean("retimed"),
             "failed_episodes": len(group) - len(measured),
+            # paths played under the common time law slowed as a whole (``equal_time_scale``)
+            "equal_slowed_episodes": sum(float(r.get("equal_time_scale", 1.0)) > 1.0 for r in measured),
             "policy": "; ".join(sorted({r.get("policy") or "" for r in group} - {""})),
         })
     return summary

@@ -16,6 +16,8 @@ one common time law: minimum-jerk progress along the path's arc length, arriving
 time, then held. The arc length is the tool tip's (what the observer sees and what legibility
 measures) plus ``EqualTimingConfig.joint_arc_weight`` (0.1 m) per radian of joint motion, so that
 joints turning while the tip moves little are not rushed past the arm's joint speed limit.
+``scaled_equal_timing`` slows that law as a whole (arrival and hold) for a path too long to be
+played within the limits by the common arrival time.
 """
 
 from __future__ import annotations
@@ -34,7 +36,12 @@ from robot.trajectory import SUCCESS_TOLERANCE, Trajectory, first_arrival
 
 
 class TimingError(ValueError):
-    """A time law the arm cannot follow (say, an arrival time too short for the path)."""
+    """A time law the arm cannot follow (say, an arrival time too short for the path).
+    ``needed_time``: where known, about the shortest arrival time that would be within the limits."""
+
+    def __init__(self, message: str, needed_time: float | None = None) -> None:
+        super().__init__(message)
+        self.needed_time = needed_time
 
 
 @dataclass(frozen=True)
@@ -316,5 +323,32 @@ def equal_timing(trajectory: Trajectory, arrival_time: float, duration: float, *
         ratio = speed_ratio(peaks, limits)
         raise TimingError(f"arrival in {arrival_time:.2f} s is too fast for this {trajectory.planner} path "
                           f"(peak joint speed {peaks.joint_speed:.2f} rad/s, tool-tip speed {peaks.tool_speed:.2f} m/s); "
-                          f"it needs about {arrival_time * ratio:.2f} s or more")
+                          f"it needs about {arrival_time * ratio:.2f} s or more", needed_time=arrival_time * ratio)
     return timed
+
+
+def scaled_equal_timing(trajectory: Trajectory, arrival_time: float, duration: float, *,
+                        tolerance: float = SUCCESS_TOLERANCE, limits: ArmLimits = XARM6_LIMITS,
+                        config: EqualTimingConfig = EqualTimingConfig(), attempts: int = 8) -> tuple[Trajectory, float]:
+    """``equal_timing`` at ``arrival_time``, or, for a path too long to be played within the
+    limits by then, with the whole time law (arrival and hold) slowed by the least factor k that
+    is; returns the timed trajectory and k (1 where the common time law was feasible).
+
+    Slowing a time law uniformly leaves a time-weighted mean over the motion (legibility, with
+    weights T - t) where it was, up to sampling: the slowed motion scores what the path would
+    under the common law, so a path that only the arm's limits keep from arriving in time is
+    still compared, and not left out of the comparison (``planners.compare``)."""
+    scale = 1.0
+    for _ in range(attempts):
+        try:
+            return equal_timing(trajectory, arrival_time * scale, duration * scale, tolerance=tolerance,
+                                limits=limits, config=config), scale
+        except TimingError as err:
+            if err.needed_time is None:  # not a matter of speed: no slower law helps
+                raise
+            # The estimate assumes the peaks fall as 1/k; they fall more slowly where the law's
+            # end is stretched onto a wrist still turning (held-out scene 10023: 3.30 rad/s at
+            # k = 1, 3.20 at 1.05 and 1.1, within the limit at 1.15), so grow k by 3% at least.
+            scale = max(scale * 1.03, err.needed_time / arrival_time * 1.01)
+    raise TimingError(f"the {trajectory.planner} path could not be played within the limits at "
+                      f"{arrival_time * scale:.2f} s after {attempts} attempts")

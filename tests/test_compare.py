@@ -54,6 +54,25 @@ def test_episodes_without_the_metric_are_left_out_and_counted():
     assert single["difference"] == pytest.approx(0.1) and math.isnan(single["standard_error"])
 
 
+def test_pairs_played_under_a_slowed_time_law_are_paired_and_counted():
+    ours = _rows("a", ["0.7", "0.6", "0.5"])
+    theirs = _rows("b", ["0.6", "0.6", ""])
+    for row, scale in zip(ours, ("1.0", "1.17", "1.3"), strict=True):
+        row["equal_time_scale"] = scale
+    (row,) = paired_comparison(ours, "a", theirs, "b")
+    # the third is left out (no reference value), so only the second counts as slowed
+    assert row["pairs"] == 2 and row["slowed"] == 1 and row["unpaired"] == 1
+    assert row["difference"] == pytest.approx(0.05)
+    # a native metric does not depend on the time law: nothing is counted
+    (native,) = paired_comparison([{**r, "legibility_to_goal": r["legibility_to_goal_equal"]} for r in ours], "a",
+                                  [{**r, "legibility_to_goal": r["legibility_to_goal_equal"]} for r in theirs], "b",
+                                  metric="legibility_to_goal")
+    assert native["slowed"] == 0
+    # CSVs from before the column existed pair as they are
+    (old,) = paired_comparison(_rows("a", ["0.7"]), "a", _rows("b", ["0.6"]), "b")
+    assert old["slowed"] == 0
+
+
 def test_what_cannot_be_compared_is_refused_saying_why(evaluations, tmp_path):
     expert_csv, _ = evaluations
     expert = read_evaluation(expert_csv)

@@ -68,11 +68,20 @@ def test_speed_columns(scenario, slow_and_fast):
     assert not raw["within_limits"] and raw["peak_tool_speed"] > 1.0
 
 
-def test_equal_timing_too_short_for_the_path_is_empty_not_wrong(scenario, slow_and_fast):
+def test_equal_timing_too_short_for_the_path_slows_the_law_and_keeps_the_path_s_score(scenario, slow_and_fast):
+    # 0.2 s is too short for this path within the limits: before session 22 its equal-timing
+    # figures were left empty, so the comparison dropped exactly the paths that take longest
     rushed = ev.EvaluationConfig(equal_arrival_time=0.2, equal_duration=4.0)
     metrics = ev.episode_metrics(slow_and_fast[0], scenario.viewpoint, rushed)
-    assert math.isnan(metrics["legibility_equal"]) and math.isnan(metrics["legibility_to_goal_equal"])
-    assert not math.isnan(metrics["legibility"])
+    common = ev.episode_metrics(slow_and_fast[0], scenario.viewpoint)
+    assert metrics["equal_time_scale"] > 2.0 and common["equal_time_scale"] == 1.0
+    # the law slowed as a whole: the to-goal score is the path's, whatever the arrival time asked
+    # (up to sampling, coarse over a 0.7 s motion: tests/test_timing.py checks 1e-4 over 2.4 s)
+    assert metrics["legibility_to_goal_equal"] == pytest.approx(common["legibility_to_goal_equal"], abs=0.01)
+    assert 0.5 < metrics["legibility_equal"] < 1.0 and not math.isnan(metrics["legibility"])
+    row = {"planner": "straight", "viewpoint": "side", "seed": 0, **metrics}
+    (summary,) = ev.summarise([row, {**row, "seed": 1, **common}])
+    assert summary["equal_slowed_episodes"] == 1
 
 
 def test_summary_takes_speed_peaks_as_maxima_and_rates(scenario, slow_and_fast):

@@ -6,9 +6,17 @@ import pytest
 
 from planners.base import make_planner
 from robot.kinematics import straight_reach
+from robot.legibility import legibility_score
 from robot.limits import XARM6_LIMITS, ArmLimits, motion_peaks
 from robot.scenario import Scenario
-from robot.timing import TimingError, equal_timing, interpolated_peaks, retime_to_limits, sample_period
+from robot.timing import (
+    TimingError,
+    equal_timing,
+    interpolated_peaks,
+    retime_to_limits,
+    sample_period,
+    scaled_equal_timing,
+)
 from robot.trajectory import first_arrival
 from robot.viewpoint import Viewpoint
 
@@ -192,3 +200,29 @@ def test_grazing_a_joint_range_is_clamped_and_leaving_it_is_refused():
     ranges[2] = (ranges[2][0], top - np.radians(1.0))
     with pytest.raises(TimingError, match="joint range"):
         retime_to_limits(slow, replace(XARM6_LIMITS, joint_ranges=tuple(ranges)))
+
+
+def test_a_path_too_long_for_the_common_arrival_time_is_played_under_the_law_slowed(fast_straight, sac_trajectory):
+    with pytest.raises(TimingError, match="too fast") as refused:
+        equal_timing(fast_straight, arrival_time=0.3, duration=0.5)
+    assert refused.value.needed_time > 0.3
+    timed, scale = scaled_equal_timing(fast_straight, arrival_time=0.3, duration=0.5)
+    assert scale >= refused.value.needed_time / 0.3
+    assert timed.duration == pytest.approx(0.5 * scale, abs=0.04)
+    assert peaks(timed).within_limits and interpolated_peaks(timed, 250.0).within_limits
+    arrival = first_arrival(timed)
+    assert abs(timed.times[arrival] - 0.3 * scale) <= 0.04 + 1e-9
+    # slowing the whole law leaves the time-weighted score where it was, up to sampling (coarse
+    # over this 0.7 s motion's 18 samples; to 1e-4 over a 2.4 s one): the path's own figure
+    view = Viewpoint.parse("side")
+    for source, arrival_time, duration, tolerance in ((timed, 0.3 * scale, 0.5 * scale, 0.005),
+                                                      (sac_trajectory, 2.4, 4.0, 1e-4)):
+        played = equal_timing(source, arrival_time, duration)
+        slower = equal_timing(source, arrival_time * 1.3, duration * 1.3)
+        assert legibility_score(played, view, until=first_arrival(played)) == pytest.approx(
+            legibility_score(slower, view, until=first_arrival(slower)), abs=tolerance)
+        assert legibility_score(played, view) == pytest.approx(legibility_score(slower, view), abs=tolerance)
+    # where the common law is feasible it is the one used
+    common, one = scaled_equal_timing(sac_trajectory, 2.4, 4.0)
+    assert one == 1.0
+    np.testing.assert_array_equal(common.joints, equal_timing(sac_trajectory, 2.4, 4.0).joints)
