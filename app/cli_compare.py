@@ -20,16 +20,30 @@ def compare_command(
     reference: str = typer.Option("expert", help="the reference planner in --against (e.g. the policy's RL-Mix "
                                                  "for the ablation effect)"),
     metric: str = typer.Option("legibility_to_goal_equal", help="a numeric column of the evaluation"),
-    out: Path | None = typer.Option(None, "--out", "-o", help="also write the comparison to this CSV"),
+    by: str | None = typer.Option(
+        None, help="also split each view's pairs into --bins equal shares by a quantity of the scene: goal_x, "
+                   "goal_y, distraction_x, distraction_y, goal_distance, separation (goal-distraction, in the "
+                   "view's plane) or goal_distance_in_view"),
+    bins: int = typer.Option(3, min=1, help="with --by: how many shares"),
+    out: Path | None = typer.Option(None, "--out", "-o", help="also write the comparison (with --by: the breakdown) "
+                                                              "to this CSV"),
 ) -> None:
     """PLANNER minus REFERENCE on METRIC, scene by scene: mean difference and its standard error per viewpoint."""
-    from planners.compare import COMPARISON_FIELDS, ComparisonError, paired_comparison, read_evaluation
+    from planners.compare import (
+        BREAKDOWN_FIELDS,
+        COMPARISON_FIELDS,
+        ComparisonError,
+        paired_comparison,
+        read_evaluation,
+        scene_breakdown,
+    )
     from planners.evaluate import write_csv
 
     try:
         rows = read_evaluation(evaluation)
         reference_rows = rows if against is None else read_evaluation(against)
         comparison = paired_comparison(rows, planner, reference_rows, reference, metric)
+        breakdown = scene_breakdown(rows, planner, reference_rows, reference, by, bins, metric) if by else []
     except ComparisonError as err:
         raise typer.BadParameter(str(err)) from None
 
@@ -49,9 +63,19 @@ def compare_command(
         ran = ((f"{planner} (planner)", comparison[0]["planner_policy"]),
                (f"{reference} (reference)", comparison[0]["reference_policy"]))
         table.caption = "; ".join(f"{side}: {policy}" for side, policy in ran if policy) or None
-    Console(file=console.file, width=max(console.width, 120)).print(table)
+    wide = Console(file=console.file, width=max(console.width, 120))
+    wide.print(table)
+    if breakdown:
+        shares = Table(title=f"the same by {by}: {bins} equal shares of each view's pairs")
+        for column in ("view", by, "pairs", "difference", "SE"):
+            shares.add_column(column, justify="left" if column == "view" else "right")
+        for row in breakdown:
+            shares.add_row(row["viewpoint"], f"{row['low']:.3f} - {row['high']:.3f}", str(row["pairs"]),
+                           number(row["difference"], "+"), number(row["standard_error"]))
+        wide.print(shares)
     if out is not None:
-        console.print(f"[green]wrote[/] {write_csv(comparison, out, COMPARISON_FIELDS)}")
+        written = write_csv(breakdown, out, BREAKDOWN_FIELDS) if by else write_csv(comparison, out, COMPARISON_FIELDS)
+        console.print(f"[green]wrote[/] {written}")
 
 
 def register(app: typer.Typer) -> None:

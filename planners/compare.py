@@ -30,8 +30,14 @@ from __future__ import annotations
 import csv
 import math
 from collections.abc import Sequence
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
+
+import numpy as np
+
+from robot.scenario import Scenario
+from robot.viewpoint import Viewpoint
 
 PAIRING = ("viewpoint", "seed")
 DEFAULT_METRIC = "legibility_to_goal_equal"
@@ -103,10 +109,10 @@ def _by_scene(rows: Sequence[dict[str, str]], planner: str, where: str) -> dict[
     return scenes
 
 
-def paired_comparison(rows: Sequence[dict[str, str]], planner: str, reference_rows: Sequence[dict[str, str]],
-                      reference: str, metric: str = DEFAULT_METRIC) -> list[dict[str, Any]]:
-    """Per viewpoint (in the order the planner's rows have them), ``planner`` minus ``reference``
-    on ``metric`` over the scenes both were evaluated on (``COMPARISON_FIELDS``)."""
+def _sides(rows: Sequence[dict[str, str]], planner: str, reference_rows: Sequence[dict[str, str]], reference: str,
+           metric: str) -> tuple[dict, dict, list[tuple[str, str]], dict[str, str]]:
+    """Each side's episodes by scene, the scenes both hold, and each side's policy; refused (with
+    what to give instead) where the two cannot be paired on ``metric``."""
     for name, table in (("the evaluation", rows), ("the reference evaluation", reference_rows)):
         if table and metric not in table[0]:
             raise ComparisonError(f"{name} has no {metric} column")
@@ -126,24 +132,103 @@ def paired_comparison(rows: Sequence[dict[str, str]], planner: str, reference_ro
     if not shared:
         raise ComparisonError(f"{planner} and {reference} share no scene: evaluate both with the same viewpoints "
                               "(the scenes follow from the episode index, so the same --episodes or more)")
+    return ours, theirs, shared, policies
+
+
+def _measured(keys: Sequence[tuple[str, str]], ours: dict, theirs: dict, metric: str) -> list[tuple[str, str]]:
+    """The scenes among ``keys`` where both sides have the metric."""
+    return [k for k in keys if not (math.isnan(_value(ours[k], metric)) or math.isnan(_value(theirs[k], metric)))]
+
+
+def _mean_and_error(differences: Sequence[float]) -> tuple[float, float]:
+    n = len(differences)
+    mean = sum(differences) / n if n else math.nan
+    spread = math.sqrt(sum((d - mean) ** 2 for d in differences) / (n - 1)) if n > 1 else math.nan
+    return mean, spread / math.sqrt(n) if n > 1 else math.nan
+
+
+def paired_comparison(rows: Sequence[dict[str, str]], planner: str, reference_rows: Sequence[dict[str, str]],
+                      reference: str, metric: str = DEFAULT_METRIC) -> list[dict[str, Any]]:
+    """Per viewpoint (in the order the planner's rows have them), ``planner`` minus ``reference``
+    on ``metric`` over the scenes both were evaluated on (``COMPARISON_FIELDS``)."""
+    ours, theirs, shared, policies = _sides(rows, planner, reference_rows, reference, metric)
     out = []
     for view in dict.fromkeys(key[0] for key in ours):
-        keys = [key for key in shared if key[0] == view]
-        keys = [k for k in keys if not (math.isnan(_value(ours[k], metric)) or math.isnan(_value(theirs[k], metric)))]
+        keys = _measured([key for key in shared if key[0] == view], ours, theirs, metric)
         pairs = [(_value(ours[k], metric), _value(theirs[k], metric)) for k in keys]
         slowed = sum(_slowed(ours[k]) or _slowed(theirs[k]) for k in keys) if metric.endswith("_equal") else 0
-        differences = [a - b for a, b in pairs]
-        n = len(differences)
-        mean = sum(differences) / n if n else math.nan
-        spread = math.sqrt(sum((d - mean) ** 2 for d in differences) / (n - 1)) if n > 1 else math.nan
+        n = len(pairs)
+        mean, error = _mean_and_error([a - b for a, b in pairs])
         episodes = [row for key, row in ours.items() if key[0] == view]
         out.append({
             "planner": planner, "reference": reference, "viewpoint": view, "metric": metric, "pairs": n,
             "unpaired": len(episodes) - n, "slowed": slowed,
             "planner_mean": sum(a for a, _ in pairs) / n if n else math.nan,
             "reference_mean": sum(b for _, b in pairs) / n if n else math.nan,
-            "difference": mean, "standard_error": spread / math.sqrt(n) if n > 1 else math.nan,
+            "difference": mean, "standard_error": error,
             "success_rate": sum(row["success"] == "True" for row in episodes) / len(episodes),
             **policies,
         })
+    return out
+
+
+@lru_cache(maxsize=1)
+def _start_tip() -> np.ndarray:
+    """The tool tip at the start pose every planner begins from (``robot.model.START_QPOS``)."""
+    import mujoco
+
+    from robot.model import START_QPOS, forward_kinematics, load_model
+
+    model = load_model()
+    return np.asarray(forward_kinematics(model, mujoco.MjData(model), START_QPOS)[0])
+
+
+def _scene_quantities(scenario: Scenario) -> dict[str, float]:
+    goal, distraction = np.asarray(scenario.goal), np.asarray(scenario.distraction)
+    start = _start_tip()
+    return {"goal_x": float(goal[0]), "goal_y": float(goal[1]),
+            "distraction_x": float(distraction[0]), "distraction_y": float(distraction[1]),
+            "goal_distance": float(np.linalg.norm(goal - start)),
+            "separation": float(scenario.viewpoint.projected_distance(goal[None], distraction)[0]),
+            "goal_distance_in_view": float(scenario.viewpoint.projected_distance(goal[None], start)[0])}
+
+
+SCENE_QUANTITIES = ("goal_x", "goal_y", "distraction_x", "distraction_y", "goal_distance", "separation",
+                    "goal_distance_in_view")  # the keys of _scene_quantities
+BREAKDOWN_FIELDS = ("planner", "reference", "viewpoint", "metric", "by", "low", "high", "pairs", "difference",
+                    "standard_error")
+
+
+def scene_breakdown(rows: Sequence[dict[str, str]], planner: str, reference_rows: Sequence[dict[str, str]],
+                    reference: str, by: str, bins: int = 3, metric: str = DEFAULT_METRIC) -> list[dict[str, Any]]:
+    """The paired differences of ``paired_comparison`` per viewpoint, split into ``bins`` equal
+    shares of the scenes by a quantity of the scene (``SCENE_QUANTITIES``: goal and distraction
+    coordinates, the goal's distance from the start's tool tip, in 3-D and in the view's plane,
+    the goal-distraction separation in the view's plane), each with its mean and SE: where a
+    planner gains or loses. The scenes are drawn again from their seeds, as ``legible evaluate``
+    drew them (``planners.evaluate.evaluation_scenarios``)."""
+    if by not in SCENE_QUANTITIES:
+        raise ComparisonError(f"cannot break down by {by!r}: choose one of {', '.join(SCENE_QUANTITIES)}")
+    if bins < 1:
+        raise ComparisonError(f"need at least one bin, got {bins}")
+    ours, theirs, shared, _ = _sides(rows, planner, reference_rows, reference, metric)
+    out = []
+    for view in dict.fromkeys(key[0] for key in ours):
+        keys = _measured([key for key in shared if key[0] == view], ours, theirs, metric)
+        scenes = []
+        for key in keys:
+            try:
+                scenario = Scenario.sample(int(key[1]), viewpoint=Viewpoint.parse(view))
+            except ValueError as err:
+                raise ComparisonError(f"scene {key[1]} in view {view!r} cannot be drawn again: {err}") from None
+            scenes.append((_scene_quantities(scenario)[by], _value(ours[key], metric) - _value(theirs[key], metric)))
+        scenes.sort()
+        for i in range(min(bins, len(scenes))):
+            share = scenes[i * len(scenes) // bins:(i + 1) * len(scenes) // bins]
+            if not share:
+                continue
+            mean, error = _mean_and_error([d for _, d in share])
+            out.append({"planner": planner, "reference": reference, "viewpoint": view, "metric": metric, "by": by,
+                        "low": share[0][0], "high": share[-1][0], "pairs": len(share), "difference": mean,
+                        "standard_error": error})
     return out

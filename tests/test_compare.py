@@ -8,8 +8,10 @@ import pytest
 from typer.testing import CliRunner
 
 from app.cli import app
-from planners.compare import ComparisonError, paired_comparison, read_evaluation
+from planners.compare import ComparisonError, paired_comparison, read_evaluation, scene_breakdown
 from planners.evaluate import ROW_FIELDS, EvaluationConfig, evaluate, write_csv
+from robot.scenario import Scenario
+from robot.viewpoint import Viewpoint
 
 
 @pytest.fixture(scope="module")
@@ -161,3 +163,24 @@ def test_the_command_says_which_side_ran_which_policy_when_both_share_a_name(tmp
     text = " ".join(result.output.split())
     assert "sac (planner): data/sac-v1/seed1/policy.zip" in text
     assert "sac (reference): data/sac-v1/seed0/policy.zip" in text
+
+
+def test_the_breakdown_splits_each_view_s_pairs_by_a_quantity_of_the_scene(evaluations):
+    expert_csv, straight_csv = evaluations
+    expert, straight = read_evaluation(expert_csv), read_evaluation(straight_csv)
+    whole = {row["viewpoint"]: row for row in paired_comparison(straight, "straight", expert, "expert")}
+    shares = scene_breakdown(straight, "straight", expert, "expert", by="goal_x", bins=2)
+    assert [(row["viewpoint"], row["pairs"]) for row in shares] == [("side", 1), ("side", 1), ("top", 1), ("top", 1)]
+    for view in ("side", "top"):
+        mine = [row for row in shares if row["viewpoint"] == view]
+        # the shares hold every pair once, ordered by the scene's goal x as the scene was drawn
+        goal_x = sorted(Scenario.sample(10_000 + i, viewpoint=Viewpoint.parse(view)).goal[0] for i in range(2))
+        assert [row["low"] for row in mine] == pytest.approx(goal_x)
+        assert sum(r["difference"] * r["pairs"] for r in mine) / whole[view]["pairs"] == pytest.approx(
+            whole[view]["difference"])
+    with pytest.raises(ComparisonError, match="cannot break down by 'colour'.*goal_x"):
+        scene_breakdown(straight, "straight", expert, "expert", by="colour")
+    result = CliRunner().invoke(app, ["compare", str(straight_csv), "-p", "straight", "--against", str(expert_csv),
+                                      "--by", "separation", "--bins", "2"])
+    assert result.exit_code == 0, result.output
+    assert "by separation" in result.output
