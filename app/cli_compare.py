@@ -67,7 +67,7 @@ def compare_command(
     wide.print(table)
     if breakdown:
         shares = Table(title=f"the same by {by}: {bins} equal shares of each view's pairs")
-        for column in ("view", by, "pairs", "difference", "SE"):
+        for column in ("view", str(by), "pairs", "difference", "SE"):
             shares.add_column(column, justify="left" if column == "view" else "right")
         for row in breakdown:
             shares.add_row(row["viewpoint"], f"{row['low']:.3f} - {row['high']:.3f}", str(row["pairs"]),
