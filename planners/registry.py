@@ -50,6 +50,9 @@ SHIPPED = {
     # ... the same (rule "arc"), with a bonus for holding the tool tip within 3 cm of the goal.
     "sac-precision": "planners.sac_variants:SACPrecisionPlanner",
     "rlmix-precision": "planners.sac_variants:RLMixPrecisionPlanner",
+    # ... the same bonus at a quarter of the weight (0.5 a step).
+    "sac-precision-w05": "planners.sac_variants:SACPrecisionW05Planner",
+    "rlmix-precision-w05": "planners.sac_variants:RLMixPrecisionW05Planner",
     # ... the same bonus paid once per new closest approach (not for arriving early).
     "sac-closest": "planners.sac_variants:SACClosestPlanner",
     "rlmix-closest": "planners.sac_variants:RLMixClosestPlanner",

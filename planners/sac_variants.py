@@ -45,6 +45,9 @@ APPROACH_TRAIN_HINT = continued_from_undiscounted(APPROACH_RUN, "arc-approach")
 PRECISION_RUN = "sac-legible-arc-w300-demos-undiscounted25-precision"  # --out: started from UNDISCOUNTED_RUN
 PRECISION_POLICY = DATA / PRECISION_RUN / "seed0" / "policy.zip"
 PRECISION_TRAIN_HINT = continued_from_undiscounted(PRECISION_RUN, "arc", "--goal-precision-weight 2")
+PRECISION_W05_RUN = "sac-legible-arc-w300-demos-undiscounted25-precision05"  # --out: started from UNDISCOUNTED_RUN
+PRECISION_W05_POLICY = DATA / PRECISION_W05_RUN / "seed0" / "policy.zip"
+PRECISION_W05_TRAIN_HINT = continued_from_undiscounted(PRECISION_W05_RUN, "arc", "--goal-precision-weight 0.5")
 CLOSEST_RUN = "sac-legible-arc-w300-demos-undiscounted25-closest"  # --out: started from UNDISCOUNTED_RUN
 CLOSEST_POLICY = DATA / CLOSEST_RUN / "seed0" / "policy.zip"
 CLOSEST_TRAIN_HINT = continued_from_undiscounted(CLOSEST_RUN, "arc",
@@ -154,6 +157,16 @@ class SACPrecisionPlanner(SACPlanner):
     train_hint = PRECISION_TRAIN_HINT
 
 
+class SACPrecisionW05Planner(SACPlanner):
+    """``sac-precision`` with the bonus at a quarter of the weight (0.5 a step, linear to 0 at
+    3 cm): less paid for arriving early, for a middle point between ``sac-undiscounted``'s
+    legibility and ``sac-precision``'s precision (beyond the paper). Trained as ``sac-precision``."""
+
+    name = "sac-precision-w05"
+    default_policy = PRECISION_W05_POLICY
+    train_hint = PRECISION_W05_TRAIN_HINT
+
+
 class SACClosestPlanner(SACPlanner):
     """``sac-precision`` with the bonus paid once, for each new closest approach to the goal
     (``goal_precision_rule="closest"``, weight 10 within 3 cm), so that it pays for how close
@@ -213,5 +226,6 @@ RLMixArcW300DemosPlanner = ablation_of(SACArcW300DemosPlanner, "RLMixArcW300Demo
 RLMixUndiscountedPlanner = ablation_of(SACUndiscountedPlanner, "RLMixUndiscountedPlanner")
 RLMixApproachPlanner = ablation_of(SACApproachPlanner, "RLMixApproachPlanner")
 RLMixPrecisionPlanner = ablation_of(SACPrecisionPlanner, "RLMixPrecisionPlanner")
+RLMixPrecisionW05Planner = ablation_of(SACPrecisionW05Planner, "RLMixPrecisionW05Planner")
 RLMixClosestPlanner = ablation_of(SACClosestPlanner, "RLMixClosestPlanner")
 RLMixCappedPlanner = ablation_of(SACCappedPlanner, "RLMixCappedPlanner")
