@@ -20,6 +20,9 @@ An equal-timing metric (``*_equal``) depends on the common arrival time the path
 evaluations taken at different ones are refused, not paired. A CSV written before that column
 existed has no record of it and is paired as it is.
 
+``scene_breakdown`` splits each view's pairs into equal shares by a quantity of the scene (say,
+the goal's x), the scenes drawn again from their seeds: where a planner gains or loses.
+
 Each row also records the trained policy it ran (``policy``: the seeds of one planner share its
 name). A planner's episodes in one file that ran more than one policy (CSVs of two seeds joined)
 are refused rather than paired as one planner; each side's policy is in the comparison.
