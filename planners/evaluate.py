@@ -289,10 +289,11 @@ def summary_table(summary: Sequence[dict[str, Any]]):
         return "-" if math.isnan(value) else f"{100 * value:.0f}%"
 
     table = Table(title="Planners on held-out scenarios (metrics in the true viewpoint; "
-                        "eq. = every path on one minimum-jerk time law; failed = no motion within the limits)")
+                        "eq. = every path on one minimum-jerk time law, slowed = on it slowed for the limits; "
+                        "failed = no motion within the limits)")
     for column in ("planner", "view", "n", "succ 2cm", "succ 10cm", "t goal s", "path m", "min proj d m", "legib.",
                    "legib. eq.", "to goal", "to goal eq.", "max q' rad/s", "max tip m/s", "in limits", "retimed",
-                   "failed"):
+                   "slowed", "failed"):
         table.add_column(column, justify="left" if column in ("planner", "view") else "right",
                          no_wrap=column in ("planner", "view"))
     for s in summary:
@@ -301,5 +302,6 @@ def summary_table(summary: Sequence[dict[str, Any]]):
                       number(s["min_projected_distraction"]), number(s["legibility"]), number(s["legibility_equal"]),
                       number(s["legibility_to_goal"]), number(s["legibility_to_goal_equal"]),
                       number(s["peak_joint_speed"], 2), number(s["peak_tool_speed"], 2),
-                      percent(s["within_limits_rate"]), percent(s["retimed_rate"]), str(s["failed_episodes"]))
+                      percent(s["within_limits_rate"]), percent(s["retimed_rate"]), str(s["equal_slowed_episodes"]),
+                      str(s["failed_episodes"]))
     return table

@@ -123,6 +123,8 @@ def test_evaluate_writes_csv_and_table(tmp_path):
         assert row["within_limits"] == "True", row  # every planner's trajectory, SAC's retimed
         assert float(row["peak_joint_speed"]) <= np.pi and float(row["peak_tool_speed"]) <= 1.0
         assert 0.0 <= float(row["legibility_equal"]) <= 1.0 and 0.0 <= float(row["legibility_to_goal_equal"]) <= 1.0
+        assert float(row["equal_time_scale"]) >= 1.0  # 1: the common law; above: slowed for the limits
+    assert "slowed" in output
     sac = [r for r in rows if r["planner"] == "sac"]
     # the v1 policy's own motion is within the speed limits too (retimed at most for acceleration)
     assert all(float(r["native_peak_tool_speed"]) <= 1.0 + 1e-6 for r in sac)
