@@ -252,6 +252,13 @@ def train_sac_command(
         None, help="with --undiscounted-progress: compensate the discount over the first N steps only (gamma^-min(k, N))"),
     continuous_views: bool = typer.Option(False, help="train on viewpoints drawn over azimuth and elevation "
                                                       "(robot.viewpoint.ViewpointRange) instead of side and top"),
+    focus_fraction: float | None = typer.Option(
+        None, min=0.0, max=1.0, help="in this share of the --focus-view scenes, draw the goal's x from "
+                                     "--focus-goal-x instead (robot.scenario.ScenarioSampling; 0 = off)"),
+    focus_goal_x: str | None = typer.Option(
+        None, help="with --focus-fraction: LOW,HIGH metres of goal x (0.25,0.40: the goals nearest the base)"),
+    focus_view: str | None = typer.Option(
+        None, help="with --focus-fraction: viewpoint names separated by commas (top)"),
     demos: Path | None = typer.Option(
         None, help="also learn from this demonstration library (e.g. data/demos-views): its side and top demos "
                    "are replayed in the env and fill --demo-fraction of every batch; default folder gets '-demos'"),
@@ -293,8 +300,22 @@ def train_sac_command(
                                 goal_precision_rule=goal_precision_rule)
         if reward_options:
             env_options["reward"] = RewardConfig(**reward_options, **_given(shaping_discount=gamma))
+        if (focus_goal_x is not None or focus_view is not None) and not focus_fraction:
+            raise ValueError("--focus-goal-x and --focus-view need --focus-fraction (the focus is off without it)")
+        sampling_options: dict = {}
+        if focus_fraction:
+            sampling_options["focus_fraction"] = focus_fraction
+            if focus_goal_x is not None:
+                try:
+                    sampling_options["focus_goal_x"] = tuple(float(x) for x in focus_goal_x.split(","))
+                except ValueError:
+                    raise ValueError(f"--focus-goal-x is LOW,HIGH in metres, got {focus_goal_x!r}") from None
+            if focus_view is not None:
+                sampling_options["focus_viewpoints"] = tuple(v.strip() for v in focus_view.split(",") if v.strip())
         if continuous_views:
-            env_options["sampling"] = ScenarioSampling(viewpoint_range=ViewpointRange())
+            sampling_options["viewpoint_range"] = ViewpointRange()
+        if sampling_options:
+            env_options["sampling"] = ScenarioSampling(**sampling_options)
         if demo_viewpoints is not None and not demos:
             raise ValueError("--demo-viewpoints needs --demos (which library to show)")
         if demo_viewpoints is not None:

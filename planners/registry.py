@@ -53,6 +53,9 @@ SHIPPED = {
     # ... the same bonus at a quarter of the weight (0.5 a step).
     "sac-precision-w05": "planners.sac_variants:SACPrecisionW05Planner",
     "rlmix-precision-w05": "planners.sac_variants:RLMixPrecisionW05Planner",
+    # sac-undiscounted continued with half the top-view scenes' goals drawn near the base.
+    "sac-focus": "planners.sac_variants:SACFocusPlanner",
+    "rlmix-focus": "planners.sac_variants:RLMixFocusPlanner",
     # ... the same bonus paid once per new closest approach (not for arriving early).
     "sac-closest": "planners.sac_variants:SACClosestPlanner",
     "rlmix-closest": "planners.sac_variants:RLMixClosestPlanner",

@@ -95,6 +95,11 @@ def describe_training(env: EnvConfig, settings: dict[str, Any] | None = None) ->
         words += ", progress term undiscounted"
         if reward.progress_compensation_steps is not None:
             words += f" over its first {reward.progress_compensation_steps} steps"
+    sampling = env.sampling
+    if sampling.focus_fraction:
+        low, high = sampling.focus_goal_x
+        words += (f", goal x drawn from {low:g}-{high:g} m in {100 * sampling.focus_fraction:g}% of "
+                  f"{'/'.join(sampling.focus_viewpoints)} scenes")
     if reward.goal_precision_weight:
         words += (f", precision bonus {reward.goal_precision_weight:g} within "
                   f"{reward.goal_precision_radius * 100:g} cm")
@@ -175,6 +180,9 @@ START_FROM_KEYS = ("learning_rate", "gamma")
 # replays its demonstrations under it; a source without a buffer is refilled under the new reward.
 START_FROM_REWARD_FIELDS = ("reward.legibility_progress_rule", "reward.goal_precision_weight",
                             "reward.goal_precision_radius", "reward.goal_precision_rule")
+# Sampling fields a run started from another may change: which scenes it draws more often. The
+# reward does not depend on them, so the source's buffered transitions are kept as they are.
+START_FROM_SAMPLING_FIELDS = ("sampling.focus_fraction", "sampling.focus_goal_x", "sampling.focus_viewpoints")
 # The env field that follows the learner's gamma (the CLI sets it so); it changes no reward while
 # the goal term is uncapped and the progress term's discount uncompensated.
 GAMMA_FOLLOWER = "reward.shaping_discount"
@@ -240,11 +248,12 @@ def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config
                              "or the progress term's compensation, discounts): a run started from it cannot change "
                              "gamma")
     reward_changes = [name for name in differing if name in START_FROM_REWARD_FIELDS]
-    differing = [name for name in differing if name not in START_FROM_REWARD_FIELDS]
+    differing = [name for name in differing if name not in (*START_FROM_REWARD_FIELDS, *START_FROM_SAMPLING_FIELDS)]
     if differing:
         raise RunFolderError(f"{source} was trained on another env or with other settings ({', '.join(differing)} "
                              f"differ); a run started from it keeps all but {', '.join(START_FROM_KEYS)} (and "
-                             f"{', '.join(START_FROM_REWARD_FIELDS)}): give that run's options")
+                             f"{', '.join((*START_FROM_REWARD_FIELDS, *START_FROM_SAMPLING_FIELDS))}): give that "
+                             "run's options")
     return source, reward_changes
 
 

@@ -48,6 +48,9 @@ PRECISION_TRAIN_HINT = continued_from_undiscounted(PRECISION_RUN, "arc", "--goal
 PRECISION_W05_RUN = "sac-legible-arc-w300-demos-undiscounted25-precision05"  # --out: started from UNDISCOUNTED_RUN
 PRECISION_W05_POLICY = DATA / PRECISION_W05_RUN / "seed0" / "policy.zip"
 PRECISION_W05_TRAIN_HINT = continued_from_undiscounted(PRECISION_W05_RUN, "arc", "--goal-precision-weight 0.5")
+FOCUS_RUN = "sac-legible-arc-w300-demos-undiscounted25-focus"  # --out: started from UNDISCOUNTED_RUN
+FOCUS_POLICY = DATA / FOCUS_RUN / "seed0" / "policy.zip"
+FOCUS_TRAIN_HINT = continued_from_undiscounted(FOCUS_RUN, "arc", "--focus-fraction 0.5")
 CLOSEST_RUN = "sac-legible-arc-w300-demos-undiscounted25-closest"  # --out: started from UNDISCOUNTED_RUN
 CLOSEST_POLICY = DATA / CLOSEST_RUN / "seed0" / "policy.zip"
 CLOSEST_TRAIN_HINT = continued_from_undiscounted(CLOSEST_RUN, "arc",
@@ -167,6 +170,17 @@ class SACPrecisionW05Planner(SACPlanner):
     train_hint = PRECISION_W05_TRAIN_HINT
 
 
+class SACFocusPlanner(SACPlanner):
+    """``sac-undiscounted`` continued with half of the top-view scenes drawn with the goal near the
+    base (goal x 0.25-0.40 m, ``ScenarioSampling.focus_fraction``), where its top-view legibility
+    trails the expert's (beyond the paper). Trained from ``sac-undiscounted``'s 150K checkpoint
+    and buffer (the reward unchanged), 50K steps more (200K in all)."""
+
+    name = "sac-focus"
+    default_policy = FOCUS_POLICY
+    train_hint = FOCUS_TRAIN_HINT
+
+
 class SACClosestPlanner(SACPlanner):
     """``sac-precision`` with the bonus paid once, for each new closest approach to the goal
     (``goal_precision_rule="closest"``, weight 10 within 3 cm), so that it pays for how close
@@ -227,5 +241,6 @@ RLMixUndiscountedPlanner = ablation_of(SACUndiscountedPlanner, "RLMixUndiscounte
 RLMixApproachPlanner = ablation_of(SACApproachPlanner, "RLMixApproachPlanner")
 RLMixPrecisionPlanner = ablation_of(SACPrecisionPlanner, "RLMixPrecisionPlanner")
 RLMixPrecisionW05Planner = ablation_of(SACPrecisionW05Planner, "RLMixPrecisionW05Planner")
+RLMixFocusPlanner = ablation_of(SACFocusPlanner, "RLMixFocusPlanner")
 RLMixClosestPlanner = ablation_of(SACClosestPlanner, "RLMixClosestPlanner")
 RLMixCappedPlanner = ablation_of(SACCappedPlanner, "RLMixCappedPlanner")

@@ -36,10 +36,24 @@ class ScenarioSampling:
     min_projected_separation: float | None = 0.1
     # Continuous viewpoints instead of the named ones (None: draw from ``viewpoints``).
     viewpoint_range: ViewpointRange | None = None
+    # Beyond the paper, for a fine-tune on the scenes a policy is weakest on (session 22: from the
+    # top, goals near the base): in this share of the scenes seen from ``focus_viewpoints`` the
+    # goal's x is drawn again from ``focus_goal_x`` (m), the rest of the scene and every check as
+    # before. 0 = off, and then no draw is spent on it: every seed gives the scene it gave before.
+    focus_fraction: float = 0.0
+    focus_goal_x: tuple[float, float] = (0.25, 0.40)
+    focus_viewpoints: tuple[str, ...] = ("top",)
 
     def __post_init__(self) -> None:
         if isinstance(self.viewpoint_range, dict):  # from a config.json
             object.__setattr__(self, "viewpoint_range", ViewpointRange(**self.viewpoint_range))
+        object.__setattr__(self, "focus_goal_x", tuple(float(x) for x in self.focus_goal_x))
+        object.__setattr__(self, "focus_viewpoints", tuple(self.focus_viewpoints))
+        if not 0.0 <= self.focus_fraction <= 1.0:
+            raise ValueError(f"focus_fraction is a share of the scenes, in [0, 1]; got {self.focus_fraction}")
+        if len(self.focus_goal_x) != 2 or not self.focus_goal_x[0] < self.focus_goal_x[1]:
+            raise ValueError(f"focus_goal_x is a range (low, high) of goal x in metres, low < high; "
+                             f"got {self.focus_goal_x}")
 
 
 @dataclass(frozen=True)
@@ -131,6 +145,11 @@ def sample_scenario(rng: np.random.Generator, sampling: ScenarioSampling = Scena
             viewpoint = sampling.viewpoint_range.sample(rng)
         else:
             viewpoint = sample_viewpoint(rng, sampling.viewpoints)
+        if (sampling.focus_fraction and viewpoint.name in sampling.focus_viewpoints
+                and rng.uniform() < sampling.focus_fraction):
+            goal = np.array([rng.uniform(*sampling.focus_goal_x), goal[1], goal[2]])
+            if np.linalg.norm(goal[:2] - distraction[:2]) < sampling.min_separation:
+                continue
         scenario = Scenario(tuple(goal), tuple(distraction), viewpoint, seed)
         if rng.uniform() < sampling.mirror_probability:
             scenario = scenario.mirrored()

@@ -238,3 +238,26 @@ def test_a_start_from_may_change_the_progress_rule_and_pays_the_sources_transiti
     train_sac(seed=0, steps=300, out_dir=refilled, config=approach, start_from=source, progress_bar=False)
     printed = capsys.readouterr().out
     assert "100 to go after 50 refilled" in printed and "paid again" not in printed
+
+
+def test_a_start_from_may_draw_some_scenes_more_often_and_keeps_the_sources_rewards(source, tmp_path, capsys):
+    """``START_FROM_SAMPLING_FIELDS``: the focus changes which scenes are drawn, not what a
+    transition is paid, so the source's buffer is taken as it is (nothing relabelled) and
+    ``config.json`` records the new sampling."""
+    from robot.scenario import ScenarioSampling
+
+    focused = replace(TINY, env=EnvConfig(sampling=ScenarioSampling(focus_fraction=0.5, focus_goal_x=(0.25, 0.4))))
+    out = tmp_path / "focused" / "seed0"
+    train_sac(seed=0, steps=200, out_dir=out, config=focused, start_from=source, progress_bar=False)
+    printed = capsys.readouterr().out
+    assert f"starting seed 0 from {source} at 150 steps; 50 to go" in printed and "paid again" not in printed
+    record = json.loads((out / "config.json").read_text())
+    assert record["env"]["sampling"]["focus_fraction"] == 0.5
+    assert "reward_changed" not in record["started_from"]
+    source_buffer = SAC.load(source / "checkpoint.zip", device="cpu").replay_buffer
+    load_replay_buffer(source_buffer, source / "replay_buffer.npz")
+    model = SAC.load(out / "checkpoint.zip", device="cpu")
+    load_replay_buffer(model.replay_buffer, out / "replay_buffer.npz")
+    kept = slice(0, source_buffer.size())
+    assert np.array_equal(model.replay_buffer.rewards[kept], source_buffer.rewards[kept])
+    train_sac(seed=0, steps=250, out_dir=out, resume=True, config=focused, progress_bar=False)  # resumes on its own
