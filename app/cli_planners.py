@@ -197,6 +197,11 @@ def train_bc_command(
                   f"final loss {s['final_loss']:.4g} (standardised), RMSE {s['final_rmse_rad']:.4g} rad; wrote {out}")
 
 
+def _names(text: str) -> tuple[str, ...]:
+    """The names in a comma-separated CLI list, blanks dropped."""
+    return tuple(name.strip() for name in text.split(",") if name.strip())
+
+
 def train_sac_command(
     seed: int = typer.Option(0, help="the run's seed (default folder data/sac-v1/seedN; with the options below "
                                    "data/sac-legible/, data/sac-legible-score/ (see --legibility-progress-rule), "
@@ -311,7 +316,7 @@ def train_sac_command(
                 except ValueError:
                     raise ValueError(f"--focus-goal-x is LOW,HIGH in metres, got {focus_goal_x!r}") from None
             if focus_view is not None:
-                sampling_options["focus_viewpoints"] = tuple(v.strip() for v in focus_view.split(",") if v.strip())
+                sampling_options["focus_viewpoints"] = _names(focus_view)
         if continuous_views:
             sampling_options["viewpoint_range"] = ViewpointRange()
         if sampling_options:
@@ -319,8 +324,7 @@ def train_sac_command(
         if demo_viewpoints is not None and not demos:
             raise ValueError("--demo-viewpoints needs --demos (which library to show)")
         if demo_viewpoints is not None:
-            views = None if demo_viewpoints.strip() == "all" else tuple(
-                v.strip() for v in demo_viewpoints.split(",") if v.strip())
+            views = None if demo_viewpoints.strip() == "all" else _names(demo_viewpoints)
             if views == ():
                 raise ValueError("--demo-viewpoints names no viewpoint; give e.g. side,top or all")
             config_options: dict[str, Any] = {"demo_viewpoints": views}

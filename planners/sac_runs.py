@@ -248,12 +248,12 @@ def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config
                              "or the progress term's compensation, discounts): a run started from it cannot change "
                              "gamma")
     reward_changes = [name for name in differing if name in START_FROM_REWARD_FIELDS]
-    differing = [name for name in differing if name not in (*START_FROM_REWARD_FIELDS, *START_FROM_SAMPLING_FIELDS)]
+    changeable = (*START_FROM_REWARD_FIELDS, *START_FROM_SAMPLING_FIELDS)
+    differing = [name for name in differing if name not in changeable]
     if differing:
         raise RunFolderError(f"{source} was trained on another env or with other settings ({', '.join(differing)} "
                              f"differ); a run started from it keeps all but {', '.join(START_FROM_KEYS)} (and "
-                             f"{', '.join((*START_FROM_REWARD_FIELDS, *START_FROM_SAMPLING_FIELDS))}): give that "
-                             "run's options")
+                             f"{', '.join(changeable)}): give that run's options")
     return source, reward_changes
 
 
