@@ -173,12 +173,13 @@ TRAINING_KEYS = ("gamma", "learning_rate", "batch_size", "buffer_size", "tau", "
 # would belong to another reward). (Measured in session 16: precise gamma-0.95 policies started at
 # 0.99 lost their precision within 15K steps, with or without fitting the critics first.)
 START_FROM_KEYS = ("learning_rate", "gamma")
-# Reward fields a run started from another may change: how the progress term measures progress,
-# and the bonus for holding the tool tip on the goal.
+# Reward fields a run started from another may change: the progress term's weight and how it
+# measures progress, and the bonus for holding the tool tip on the goal.
 # The source's buffered rewards were paid by its rule: the new run pays them again under its own
 # (``planners.reward_relabel``, which first checks that the source's config reproduces them), and
 # replays its demonstrations under it; a source without a buffer is refilled under the new reward.
-START_FROM_REWARD_FIELDS = ("reward.legibility_progress_rule", "reward.goal_precision_weight",
+START_FROM_REWARD_FIELDS = ("reward.legibility_progress_weight", "reward.legibility_progress_rule",
+                            "reward.goal_precision_weight",
                             "reward.goal_precision_radius", "reward.goal_precision_rule")
 # Sampling fields a run started from another may change: which scenes it draws more often. The
 # reward does not depend on them, so the source's buffered transitions are kept as they are.

@@ -111,8 +111,7 @@ def test_a_new_discount_is_refused_where_the_reward_itself_discounts(tmp_path):
 @pytest.mark.parametrize("change, differs", [
     ({"batch_size": 64}, "batch_size"),
     ({"net_arch": (64, 64)}, "net_arch"),
-    ({"env": EnvConfig(reward=RewardConfig(legibility_progress_weight=300, legibility_progress_rule="arc"))},
-     "reward.legibility_progress_weight"),
+    ({"env": EnvConfig(reward=RewardConfig(legibility_rationality=10.0))}, "reward.legibility_rationality"),
 ])
 def test_a_start_from_another_training_is_refused_before_anything_is_written(source, tmp_path, change, differs):
     out = tmp_path / "other" / "seed0"
@@ -199,7 +198,7 @@ def test_a_start_from_may_change_the_progress_rule_and_pays_the_sources_transiti
     """How the progress term measures progress (``START_FROM_REWARD_FIELDS``) may change: the
     source's buffered transitions are kept and their rewards paid again under the new rule
     (``planners.reward_relabel``), and ``config.json`` records what changed; without a source
-    buffer the refill is under the new reward. The term's weight may not change (the test above)."""
+    buffer the refill is under the new reward. The observer's rationality may not change (the test above)."""
     from planners.reward_relabel import relabel_rewards
 
     arc = replace(TINY, env=EnvConfig(reward=RewardConfig(legibility_progress_weight=300.0,
@@ -261,3 +260,39 @@ def test_a_start_from_may_draw_some_scenes_more_often_and_keeps_the_sources_rewa
     kept = slice(0, source_buffer.size())
     assert np.array_equal(model.replay_buffer.rewards[kept], source_buffer.rewards[kept])
     train_sac(seed=0, steps=250, out_dir=out, resume=True, config=focused, progress_bar=False)  # resumes on its own
+
+
+def test_a_start_from_may_weigh_the_progress_term_more_and_pays_the_sources_transitions_again(tmp_path, capsys):
+    """The progress term's weight W is a ``START_FROM_REWARD_FIELDS`` field: a second stage at
+    W = 450 from a W = 300 run keeps the source's transitions, their rewards paid again at the new
+    weight (the progress term's share grows by half; the rest of the reward as it was)."""
+    from planners.reward_relabel import relabel_rewards
+
+    def progress(weight):
+        return replace(TINY, env=EnvConfig(reward=RewardConfig(legibility_progress_weight=weight,
+                                                                legibility_progress_rule="arc")))
+
+    w300, w450 = progress(300.0), progress(450.0)
+    source = tmp_path / "w300" / "seed0"
+    train_sac(seed=0, steps=150, out_dir=source, config=w300, progress_bar=False)
+    out = tmp_path / "w450" / "seed0"
+    train_sac(seed=0, steps=200, out_dir=out, config=w450, start_from=source, progress_bar=False)
+    printed = capsys.readouterr().out
+    assert "reward.legibility_progress_weight differs" in printed and "paid again under this run's" in printed
+    record = json.loads((out / "config.json").read_text())
+    assert record["started_from"]["reward_changed"] == ["reward.legibility_progress_weight"]
+    assert record["env"]["reward"]["legibility_progress_weight"] == 450.0
+    source_buffer = SAC.load(source / "checkpoint.zip", device="cpu").replay_buffer
+    load_replay_buffer(source_buffer, source / "replay_buffer.npz")
+    model = SAC.load(out / "checkpoint.zip", device="cpu")
+    load_replay_buffer(model.replay_buffer, out / "replay_buffer.npz")
+    kept = slice(0, source_buffer.size())
+    expected = relabel_rewards(source_buffer.observations[kept], source_buffer.next_observations[kept],
+                               source_buffer.rewards[kept], source_buffer.dones[kept], w300.env, w450.env)
+    assert np.array_equal(model.replay_buffer.rewards[kept], expected.rewards)
+    eq1 = relabel_rewards(source_buffer.observations[kept], source_buffer.next_observations[kept],
+                          source_buffer.rewards[kept], source_buffer.dones[kept], w300.env, EnvConfig())
+    # r(450) - r(Eq. 1) = 1.5 (r(300) - r(Eq. 1)): only the progress term was scaled
+    paid_300 = source_buffer.rewards[kept].astype(float)
+    assert np.allclose(expected.rewards - eq1.rewards, 1.5 * (paid_300 - eq1.rewards), atol=2e-3)
+    assert np.abs(expected.rewards - paid_300).max() > 0.01  # the term paid something on these transitions
