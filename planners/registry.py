@@ -56,6 +56,8 @@ SHIPPED = {
     # sac-undiscounted continued with half the top-view scenes' goals drawn near the base.
     "sac-focus": "planners.sac_variants:SACFocusPlanner",
     "rlmix-focus": "planners.sac_variants:RLMixFocusPlanner",
+    "sac-focus-w450": "planners.sac_variants:SACFocusW450Planner",
+    "rlmix-focus-w450": "planners.sac_variants:RLMixFocusW450Planner",
     # ... the same bonus paid once per new closest approach (not for arriving early).
     "sac-closest": "planners.sac_variants:SACClosestPlanner",
     "rlmix-closest": "planners.sac_variants:RLMixClosestPlanner",

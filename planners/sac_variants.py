@@ -30,10 +30,10 @@ UNDISCOUNTED_TRAIN_HINT = ("legible train sac --seed 0 --eval-episodes 40 --legi
                            f"--demos data/demos-views --out data/{UNDISCOUNTED_RUN}/seed0 --steps 200000")
 
 
-def continued_from_undiscounted(run: str, rule: str, options: str = "") -> str:
+def continued_from_undiscounted(run: str, rule: str, options: str = "", weight: int = 300) -> str:
     """The second stage of a run begun from ``UNDISCOUNTED_RUN``'s 150K checkpoint (its first is
-    UNDISCOUNTED_TRAIN_HINT to 150K): its reward with the progress ``rule`` and ``options``."""
-    return ("legible train sac --seed 0 --eval-episodes 40 --legibility-progress-weight 300 "
+    UNDISCOUNTED_TRAIN_HINT to 150K): its reward with the progress ``rule`` at ``weight`` and ``options``."""
+    return (f"legible train sac --seed 0 --eval-episodes 40 --legibility-progress-weight {weight} "
             f"--legibility-progress-rule {rule} --undiscounted-progress --undiscounted-progress-steps 25 "
             f"{options + ' ' if options else ''}--demos data/demos-views --start-from data/{UNDISCOUNTED_RUN}/seed0 "
             f"--out data/{run}/seed0 --steps 200000")
@@ -51,6 +51,9 @@ PRECISION_W05_TRAIN_HINT = continued_from_undiscounted(PRECISION_W05_RUN, "arc",
 FOCUS_RUN = "sac-legible-arc-w300-demos-undiscounted25-focus"  # --out: started from UNDISCOUNTED_RUN
 FOCUS_POLICY = DATA / FOCUS_RUN / "seed0" / "policy.zip"
 FOCUS_TRAIN_HINT = continued_from_undiscounted(FOCUS_RUN, "arc", "--focus-fraction 0.5")
+FOCUS_W450_RUN = "sac-legible-arc-w450-demos-undiscounted25-focus"  # --out: started from UNDISCOUNTED_RUN
+FOCUS_W450_POLICY = DATA / FOCUS_W450_RUN / "seed0" / "policy.zip"
+FOCUS_W450_TRAIN_HINT = continued_from_undiscounted(FOCUS_W450_RUN, "arc", "--focus-fraction 0.5", weight=450)
 CLOSEST_RUN = "sac-legible-arc-w300-demos-undiscounted25-closest"  # --out: started from UNDISCOUNTED_RUN
 CLOSEST_POLICY = DATA / CLOSEST_RUN / "seed0" / "policy.zip"
 CLOSEST_TRAIN_HINT = continued_from_undiscounted(CLOSEST_RUN, "arc",
@@ -181,6 +184,18 @@ class SACFocusPlanner(SACPlanner):
     train_hint = FOCUS_TRAIN_HINT
 
 
+class SACFocusW450Planner(SACPlanner):
+    """``sac-focus`` with the progress term weighed half as much again (W = 450 instead of 300),
+    so that how early the observer can tell the goal counts for more against Eq. 1's other terms
+    (beyond the paper). Trained from ``sac-undiscounted``'s 150K checkpoint, its buffered
+    transitions paid again at the new weight (``planners.reward_relabel``), 50K steps more
+    (200K in all)."""
+
+    name = "sac-focus-w450"
+    default_policy = FOCUS_W450_POLICY
+    train_hint = FOCUS_W450_TRAIN_HINT
+
+
 class SACClosestPlanner(SACPlanner):
     """``sac-precision`` with the bonus paid once, for each new closest approach to the goal
     (``goal_precision_rule="closest"``, weight 10 within 3 cm), so that it pays for how close
@@ -242,5 +257,6 @@ RLMixApproachPlanner = ablation_of(SACApproachPlanner, "RLMixApproachPlanner")
 RLMixPrecisionPlanner = ablation_of(SACPrecisionPlanner, "RLMixPrecisionPlanner")
 RLMixPrecisionW05Planner = ablation_of(SACPrecisionW05Planner, "RLMixPrecisionW05Planner")
 RLMixFocusPlanner = ablation_of(SACFocusPlanner, "RLMixFocusPlanner")
+RLMixFocusW450Planner = ablation_of(SACFocusW450Planner, "RLMixFocusW450Planner")
 RLMixClosestPlanner = ablation_of(SACClosestPlanner, "RLMixClosestPlanner")
 RLMixCappedPlanner = ablation_of(SACCappedPlanner, "RLMixCappedPlanner")
