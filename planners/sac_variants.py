@@ -30,13 +30,15 @@ UNDISCOUNTED_TRAIN_HINT = ("legible train sac --seed 0 --eval-episodes 40 --legi
                            f"--demos data/demos-views --out data/{UNDISCOUNTED_RUN}/seed0 --steps 200000")
 
 
-def continued_from_undiscounted(run: str, rule: str, options: str = "", weight: int = 300) -> str:
+def continued_from_undiscounted(run: str, rule: str, options: str = "", weight: int = 300,
+                                steps: int = 200_000) -> str:
     """The second stage of a run begun from ``UNDISCOUNTED_RUN``'s 150K checkpoint (its first is
-    UNDISCOUNTED_TRAIN_HINT to 150K): its reward with the progress ``rule`` at ``weight`` and ``options``."""
+    UNDISCOUNTED_TRAIN_HINT to 150K): its reward with the progress ``rule`` at ``weight`` and
+    ``options``, to ``steps`` in all."""
     return (f"legible train sac --seed 0 --eval-episodes 40 --legibility-progress-weight {weight} "
             f"--legibility-progress-rule {rule} --undiscounted-progress --undiscounted-progress-steps 25 "
             f"{options + ' ' if options else ''}--demos data/demos-views --start-from data/{UNDISCOUNTED_RUN}/seed0 "
-            f"--out data/{run}/seed0 --steps 200000")
+            f"--out data/{run}/seed0 --steps {steps}")
 
 
 APPROACH_RUN = "sac-legible-arc-approach-w300-demos-undiscounted25"  # --out: started from UNDISCOUNTED_RUN
@@ -53,7 +55,9 @@ FOCUS_POLICY = DATA / FOCUS_RUN / "seed0" / "policy.zip"
 FOCUS_TRAIN_HINT = continued_from_undiscounted(FOCUS_RUN, "arc", "--focus-fraction 0.5")
 FOCUS_W450_RUN = "sac-legible-arc-w450-demos-undiscounted25-focus"  # --out: started from UNDISCOUNTED_RUN
 FOCUS_W450_POLICY = DATA / FOCUS_W450_RUN / "seed0" / "policy.zip"
-FOCUS_W450_TRAIN_HINT = continued_from_undiscounted(FOCUS_W450_RUN, "arc", "--focus-fraction 0.5", weight=450)
+# The shipped run went to 200K and was resumed (its own buffer, exactly) to 250K: in one go here.
+FOCUS_W450_TRAIN_HINT = continued_from_undiscounted(FOCUS_W450_RUN, "arc", "--focus-fraction 0.5", weight=450,
+                                                    steps=250_000)
 CLOSEST_RUN = "sac-legible-arc-w300-demos-undiscounted25-closest"  # --out: started from UNDISCOUNTED_RUN
 CLOSEST_POLICY = DATA / CLOSEST_RUN / "seed0" / "policy.zip"
 CLOSEST_TRAIN_HINT = continued_from_undiscounted(CLOSEST_RUN, "arc",
@@ -188,8 +192,8 @@ class SACFocusW450Planner(SACPlanner):
     """``sac-focus`` with the progress term weighed half as much again (W = 450 instead of 300),
     so that how early the observer can tell the goal counts for more against Eq. 1's other terms
     (beyond the paper). Trained from ``sac-undiscounted``'s 150K checkpoint, its buffered
-    transitions paid again at the new weight (``planners.reward_relabel``), 50K steps more
-    (200K in all)."""
+    transitions paid again at the new weight (``planners.reward_relabel``), 100K steps more
+    (250K in all; ``sac-focus`` stops at 200K)."""
 
     name = "sac-focus-w450"
     default_policy = FOCUS_W450_POLICY
