@@ -37,6 +37,19 @@ def source(tmp_path_factory):
     return out
 
 
+ARC_W300 = replace(TINY, env=EnvConfig(reward=RewardConfig(legibility_progress_weight=300.0,
+                                                          legibility_progress_rule="arc")))
+
+
+@pytest.fixture(scope="module")
+def arc_source(tmp_path_factory):
+    """A finished 150-step run with the progress term (W = 300, ``arc``): the source of the runs
+    below that change its reward. Read, never written (the refill case copies it first)."""
+    out = tmp_path_factory.mktemp("arc_source") / "seed0"
+    train_sac(seed=0, steps=150, out_dir=out, config=ARC_W300, progress_bar=False)
+    return out
+
+
 def test_a_run_started_from_a_checkpoint_goes_on_from_it_with_its_own_learning_rate(source, tmp_path, capsys):
     before = _digests(source)
     out = tmp_path / "lower-lr" / "seed0"
@@ -194,17 +207,17 @@ def test_the_cli_explains_a_refused_start_from(tmp_path):
     assert "no checkpoint to start from" in " ".join(result.output.split())
 
 
-def test_a_start_from_may_change_the_progress_rule_and_pays_the_sources_transitions_again_under_it(tmp_path, capsys):
+def test_a_start_from_may_change_the_progress_rule_and_pays_the_sources_transitions_again_under_it(arc_source, tmp_path,
+                                                                                                 capsys):
     """How the progress term measures progress (``START_FROM_REWARD_FIELDS``) may change: the
     source's buffered transitions are kept and their rewards paid again under the new rule
     (``planners.reward_relabel``), and ``config.json`` records what changed; without a source
     buffer the refill is under the new reward. The observer's rationality may not change (the test above)."""
+    import shutil
+
     from planners.reward_relabel import relabel_rewards
 
-    arc = replace(TINY, env=EnvConfig(reward=RewardConfig(legibility_progress_weight=300.0,
-                                                            legibility_progress_rule="arc")))
-    source = tmp_path / "arc" / "seed0"
-    train_sac(seed=0, steps=150, out_dir=source, config=arc, progress_bar=False)
+    arc, source = ARC_W300, arc_source
     before = _digests(source)
     approach = replace(arc, resume_refill=50,
                        env=EnvConfig(reward=RewardConfig(legibility_progress_weight=300.0,
@@ -232,9 +245,11 @@ def test_a_start_from_may_change_the_progress_rule_and_pays_the_sources_transiti
     train_sac(seed=0, steps=300, out_dir=out, resume=True, config=approach, progress_bar=False)  # resumes on its own
     assert SAC.load(out / "checkpoint.zip", device="cpu").num_timesteps == 300
 
-    (source / "replay_buffer.npz").unlink()  # a source without its buffer: refilled under the new reward
+    bare = tmp_path / "bare" / "seed0"  # a source without its buffer: refilled under the new reward
+    shutil.copytree(source, bare)
+    (bare / "replay_buffer.npz").unlink()
     refilled = tmp_path / "refilled" / "seed0"
-    train_sac(seed=0, steps=300, out_dir=refilled, config=approach, start_from=source, progress_bar=False)
+    train_sac(seed=0, steps=300, out_dir=refilled, config=approach, start_from=bare, progress_bar=False)
     printed = capsys.readouterr().out
     assert "100 to go after 50 refilled" in printed and "paid again" not in printed
 
@@ -262,19 +277,15 @@ def test_a_start_from_may_draw_some_scenes_more_often_and_keeps_the_sources_rewa
     train_sac(seed=0, steps=250, out_dir=out, resume=True, config=focused, progress_bar=False)  # resumes on its own
 
 
-def test_a_start_from_may_weigh_the_progress_term_more_and_pays_the_sources_transitions_again(tmp_path, capsys):
+def test_a_start_from_may_weigh_the_progress_term_more_and_pays_the_sources_transitions_again(arc_source, tmp_path,
+                                                                                            capsys):
     """The progress term's weight W is a ``START_FROM_REWARD_FIELDS`` field: a second stage at
     W = 450 from a W = 300 run keeps the source's transitions, their rewards paid again at the new
     weight (the progress term's share grows by half; the rest of the reward as it was)."""
     from planners.reward_relabel import relabel_rewards
 
-    def progress(weight):
-        return replace(TINY, env=EnvConfig(reward=RewardConfig(legibility_progress_weight=weight,
-                                                                legibility_progress_rule="arc")))
-
-    w300, w450 = progress(300.0), progress(450.0)
-    source = tmp_path / "w300" / "seed0"
-    train_sac(seed=0, steps=150, out_dir=source, config=w300, progress_bar=False)
+    w300, source = ARC_W300, arc_source
+    w450 = replace(w300, env=EnvConfig(reward=replace(w300.env.reward, legibility_progress_weight=450.0)))
     out = tmp_path / "w450" / "seed0"
     train_sac(seed=0, steps=200, out_dir=out, config=w450, start_from=source, progress_bar=False)
     printed = capsys.readouterr().out
