@@ -103,6 +103,30 @@ def plan_command(
         console.print(f"[green]wrote[/] {info.path} ({info.frames} frames, {info.duration:.2f} s)")
 
 
+def _focus_options(focus_fraction: float | None, focus_goal_x: str | None, focus_view: str | None) -> dict:
+    """``ScenarioSampling``'s focus fields from --focus-fraction, --focus-goal-x and --focus-view
+    ({} when the focus is off); raises ``ValueError`` saying what is wrong."""
+    if (focus_goal_x is not None or focus_view is not None) and not focus_fraction:
+        raise ValueError("--focus-goal-x and --focus-view need --focus-fraction (the focus is off without it)")
+    options: dict = {}
+    if focus_fraction:
+        options["focus_fraction"] = focus_fraction
+        if focus_goal_x is not None:
+            try:
+                options["focus_goal_x"] = tuple(float(x) for x in focus_goal_x.split(","))
+            except ValueError:
+                raise ValueError(f"--focus-goal-x is LOW,HIGH in metres, got {focus_goal_x!r}") from None
+        if focus_view is not None:
+            options["focus_viewpoints"] = _names(focus_view)
+    return options
+
+
+FOCUS_FRACTION_HELP = ("in this share of the --focus-view scenes, draw the goal's x from --focus-goal-x instead "
+                       "(robot.scenario.ScenarioSampling; 0 = off)")
+FOCUS_GOAL_X_HELP = "with --focus-fraction: LOW,HIGH metres of goal x (0.25,0.40: the goals nearest the base)"
+FOCUS_VIEW_HELP = "with --focus-fraction: viewpoint names separated by commas (top)"
+
+
 # ---------------------------------------------------------------------------------- demonstrations
 def demos_command(
     out: Path | None = typer.Option(None, "--out", "-o", help="folder (default data/demos/)"),
@@ -120,11 +144,15 @@ def demos_command(
     hard_case: bool | None = typer.Option(None, "--hard-case/--no-hard-case",
                                           help="demos 0 and 1 of each fixed viewpoint: the on-the-way scene and its swap"),
     seed: int | None = typer.Option(None, help="scenario i of the set uses seed + i (default DemoSetConfig's)"),
+    focus_fraction: float | None = typer.Option(None, min=0.0, max=1.0, help=FOCUS_FRACTION_HELP),
+    focus_goal_x: str | None = typer.Option(None, help=FOCUS_GOAL_X_HELP),
+    focus_view: str | None = typer.Option(None, help=FOCUS_VIEW_HELP),
     resume: bool = typer.Option(False, help="keep the files already in the folder for the same scenarios"),
 ) -> None:
     """Record legible demonstrations with the expert optimiser (default: the paper's 30 side + 30 top)."""
     from planners.demo_set import DemoSetConfig, generate_demos
     from planners.demos import DEFAULT_DEMOS_DIR
+    from robot.scenario import ScenarioSampling
 
     if per_viewpoint is not None and per_viewpoint < 1:
         raise typer.BadParameter("must be at least 1", param_hint="--per-viewpoint")
@@ -132,9 +160,11 @@ def demos_command(
     for view in (*(views or ()), *(held_out or ())):
         _parse_viewpoint(view)
     try:
+        focus = _focus_options(focus_fraction, focus_goal_x, focus_view)
         config = DemoSetConfig(**_given(per_viewpoint=per_viewpoint, viewpoints=views, sampled=sampled,
                                         held_out=tuple(held_out) if held_out else None, held_out_margin=held_out_margin,
-                                        save_rate=save_rate, include_hard_case=hard_case, seed=seed))
+                                        save_rate=save_rate, include_hard_case=hard_case, seed=seed,
+                                        sampling=ScenarioSampling(**focus) if focus else None))
     except ValueError as err:
         raise typer.BadParameter(str(err)) from None
     out = out or DEFAULT_DEMOS_DIR
@@ -257,13 +287,9 @@ def train_sac_command(
         None, help="with --undiscounted-progress: compensate the discount over the first N steps only (gamma^-min(k, N))"),
     continuous_views: bool = typer.Option(False, help="train on viewpoints drawn over azimuth and elevation "
                                                       "(robot.viewpoint.ViewpointRange) instead of side and top"),
-    focus_fraction: float | None = typer.Option(
-        None, min=0.0, max=1.0, help="in this share of the --focus-view scenes, draw the goal's x from "
-                                     "--focus-goal-x instead (robot.scenario.ScenarioSampling; 0 = off)"),
-    focus_goal_x: str | None = typer.Option(
-        None, help="with --focus-fraction: LOW,HIGH metres of goal x (0.25,0.40: the goals nearest the base)"),
-    focus_view: str | None = typer.Option(
-        None, help="with --focus-fraction: viewpoint names separated by commas (top)"),
+    focus_fraction: float | None = typer.Option(None, min=0.0, max=1.0, help=FOCUS_FRACTION_HELP),
+    focus_goal_x: str | None = typer.Option(None, help=FOCUS_GOAL_X_HELP),
+    focus_view: str | None = typer.Option(None, help=FOCUS_VIEW_HELP),
     demos: Path | None = typer.Option(
         None, help="also learn from this demonstration library (e.g. data/demos-views): its side and top demos "
                    "are replayed in the env and fill --demo-fraction of every batch; default folder gets '-demos'"),
@@ -305,18 +331,7 @@ def train_sac_command(
                                 goal_precision_rule=goal_precision_rule)
         if reward_options:
             env_options["reward"] = RewardConfig(**reward_options, **_given(shaping_discount=gamma))
-        if (focus_goal_x is not None or focus_view is not None) and not focus_fraction:
-            raise ValueError("--focus-goal-x and --focus-view need --focus-fraction (the focus is off without it)")
-        sampling_options: dict = {}
-        if focus_fraction:
-            sampling_options["focus_fraction"] = focus_fraction
-            if focus_goal_x is not None:
-                try:
-                    sampling_options["focus_goal_x"] = tuple(float(x) for x in focus_goal_x.split(","))
-                except ValueError:
-                    raise ValueError(f"--focus-goal-x is LOW,HIGH in metres, got {focus_goal_x!r}") from None
-            if focus_view is not None:
-                sampling_options["focus_viewpoints"] = _names(focus_view)
+        sampling_options = _focus_options(focus_fraction, focus_goal_x, focus_view)
         if continuous_views:
             sampling_options["viewpoint_range"] = ViewpointRange()
         if sampling_options:

@@ -266,8 +266,12 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     model.set_logger(configure_logger(str(log_dir), ["csv"]))
     record = {"seed": seed, "steps": steps, **jsonable(asdict(config))}
     if source is not None:
+        source_demos = recorded_settings(source).get("demonstrations")
         record["started_from"] = {"folder": str(source), "timesteps": at_checkpoint,
-                                  **({"reward_changed": reward_changes} if reward_changes else {})}
+                                  **({"reward_changed": reward_changes} if reward_changes else {}),
+                                  **({"demonstrations_changed": source_demos}
+                                     if source_demos and Path(source_demos) != Path(config.demonstrations or "")
+                                     else {})}
     elif resume and "started_from" in (earlier := recorded_settings(out_dir)):
         record["started_from"] = earlier["started_from"]
     (out_dir / RUN_CONFIG).write_text(json.dumps(record, indent=2))

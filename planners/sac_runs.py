@@ -184,6 +184,10 @@ START_FROM_REWARD_FIELDS = ("reward.legibility_progress_weight", "reward.legibil
 # Sampling fields a run started from another may change: which scenes it draws more often. The
 # reward does not depend on them, so the source's buffered transitions are kept as they are.
 START_FROM_SAMPLING_FIELDS = ("sampling.focus_fraction", "sampling.focus_goal_x", "sampling.focus_viewpoints")
+# A run started from another may show other demonstrations where both show some: they are kept
+# apart from the buffered transitions (``planners.sac_demos.DemoMixReplayBuffer``) and replayed
+# from the new run's library at its start, so nothing of the source's library goes on.
+START_FROM_DEMO_KEY = "demonstrations"
 # The env field that follows the learner's gamma (the CLI sets it so); it changes no reward while
 # the goal term is uncapped and the progress term's discount uncompensated.
 GAMMA_FOLLOWER = "reward.shaping_discount"
@@ -227,7 +231,8 @@ def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config
     """The run folder a new run starts from, checked before anything is written: it has a
     checkpoint, and was trained on this env with the same demonstrations and the settings that
     shape the networks (all but ``START_FROM_KEYS``: the learning rate and, where the reward does
-    not discount, gamma; and ``START_FROM_REWARD_FIELDS``); raises ``RunFolderError`` saying what
+    not discount, gamma; ``START_FROM_REWARD_FIELDS``; and another library of demonstrations where
+    both show some); raises ``RunFolderError`` saying what
     is wrong. Returns the folder and the reward fields that differ (its buffer is then not taken)."""
     source = Path(start_from)
     if resume:
@@ -248,6 +253,8 @@ def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config
         raise RunFolderError(f"{source}'s rewards were computed with its own gamma (the capped goal term's shaping, "
                              "or the progress term's compensation, discounts): a run started from it cannot change "
                              "gamma")
+    if START_FROM_DEMO_KEY in differing and recorded_settings(source).get(START_FROM_DEMO_KEY) and config.demonstrations:
+        differing.remove(START_FROM_DEMO_KEY)
     reward_changes = [name for name in differing if name in START_FROM_REWARD_FIELDS]
     changeable = (*START_FROM_REWARD_FIELDS, *START_FROM_SAMPLING_FIELDS)
     differing = [name for name in differing if name not in changeable]

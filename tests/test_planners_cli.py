@@ -88,6 +88,21 @@ def test_demos_import_and_train_bc(tmp_path):
     assert result.exit_code == 1 and "legible demos" in output
 
 
+def test_demos_may_draw_the_goals_near_the_base_more_often(tmp_path):
+    """`legible demos --focus-fraction` draws the goals of that share of the --focus-view scenes
+    from --focus-goal-x, as `legible train sac` does, and keeps the focus in the set's recipe."""
+    demos = tmp_path / "near"
+    result, output = invoke("demos", "--per-viewpoint", "2", "--viewpoint", "top", "--no-hard-case", "--seed", "900",
+                            "--save-rate", "25", "--focus-fraction", "1", "--focus-goal-x", "0.25,0.32", "--out", str(demos))
+    assert result.exit_code == 0, output
+    goals = [demo.scenario.goal for demo in DemoLibrary.load(demos).all()]
+    assert len(goals) == 2 and all(0.25 <= goal[0] <= 0.32 for goal in goals), goals
+    sampling = json.loads((demos / "index.json").read_text())["recipe"]["sampling"]
+    assert sampling["focus_fraction"] == 1.0 and sampling["focus_goal_x"] == [0.25, 0.32]
+    result, output = invoke("demos", "--focus-view", "top", "--out", str(tmp_path / "never"))
+    assert result.exit_code == 2 and "need --focus-fraction" in output and not (tmp_path / "never").exists()
+
+
 def test_train_sac_runs_a_few_hundred_steps(tmp_path):
     out = tmp_path / "sac_seed5"
     result, output = invoke("train", "sac", "--seed", "5", "--steps", "300", "--eval-every", "150",

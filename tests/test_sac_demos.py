@@ -201,3 +201,39 @@ def test_demo_viewpoints_all_shows_the_drawn_viewpoints_demonstrations_too(tmp_p
     assert json.loads((tmp_path / "two" / "config.json").read_text())["demo_viewpoints"] == ["side", "top"]
     result, output = invoke(*common[:-2], "--demo-viewpoints", "all", "--out", str(tmp_path / "none"))
     assert result.exit_code == 2 and "needs --demos" in output
+
+
+def test_a_start_from_may_show_another_library_of_demonstrations(tiny_library, tmp_path, monkeypatch, capsys):
+    """The demonstrations are replayed from the new run's library at its start (the buffer holds
+    the policy's own transitions only), so a run started from another may show others, recorded
+    in ``started_from``; a source that showed none still refuses (its buffer is another kind)."""
+    from dataclasses import replace
+
+    from planners.sac import train_sac
+    from planners.sac_runs import RunFolderError
+    from tests.test_sac import TINY
+
+    monkeypatch.setenv("LEGIBLE_DATA_DIR", str(tmp_path / "runtime"))
+    source = tmp_path / "source" / "seed0"
+    train_sac(seed=0, steps=150, out_dir=source, config=replace(TINY, env=ARC, demonstrations=str(tiny_library)),
+              progress_bar=False)
+    top_only = tmp_path / "top_demos"
+    top_only.mkdir()
+    top = DemoLibrary.load(tiny_library).get(1)
+    top.save(top_only / "top.npz")
+    write_index(top_only, [("top.npz", top)])
+    capsys.readouterr()
+    out = tmp_path / "other" / "seed0"
+    train_sac(seed=0, steps=200, out_dir=out, config=replace(TINY, env=ARC, demonstrations=str(top_only)),
+              start_from=source, progress_bar=False)
+    printed = capsys.readouterr().out
+    assert "150 transitions back from" in printed and f"{ARC.max_steps} transitions from 1 of 1 demonstrations" in printed
+    record = json.loads((out / "config.json").read_text())
+    assert record["demonstrations"] == str(top_only)
+    assert record["started_from"]["demonstrations_changed"] == str(tiny_library)
+    plain = tmp_path / "plain" / "seed0"
+    train_sac(seed=0, steps=100, out_dir=plain, config=replace(TINY, env=ARC), progress_bar=False)
+    with pytest.raises(RunFolderError, match="demonstrations"):
+        train_sac(seed=0, steps=200, out_dir=tmp_path / "refused", config=replace(TINY, env=ARC,
+                  demonstrations=str(top_only)), start_from=plain, progress_bar=False)
+    assert not (tmp_path / "refused").exists()
