@@ -58,6 +58,8 @@ SHIPPED = {
     "rlmix-focus": "planners.sac_variants:RLMixFocusPlanner",
     "sac-focus-w450": "planners.sac_variants:SACFocusW450Planner",
     "rlmix-focus-w450": "planners.sac_variants:RLMixFocusW450Planner",
+    "sac-focus-w450-precision": "planners.sac_variants:SACFocusW450PrecisionPlanner",
+    "rlmix-focus-w450-precision": "planners.sac_variants:RLMixFocusW450PrecisionPlanner",
     # ... the same bonus paid once per new closest approach (not for arriving early).
     "sac-closest": "planners.sac_variants:SACClosestPlanner",
     "rlmix-closest": "planners.sac_variants:RLMixClosestPlanner",

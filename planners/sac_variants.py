@@ -58,6 +58,11 @@ FOCUS_W450_POLICY = DATA / FOCUS_W450_RUN / "seed0" / "policy.zip"
 # The shipped run went to 200K and was resumed (its own buffer, exactly) to 250K: in one go here.
 FOCUS_W450_TRAIN_HINT = continued_from_undiscounted(FOCUS_W450_RUN, "arc", "--focus-fraction 0.5", weight=450,
                                                     steps=250_000)
+FOCUS_W450_PRECISION_RUN = FOCUS_W450_RUN + "-precision05"  # --out: started from UNDISCOUNTED_RUN
+FOCUS_W450_PRECISION_POLICY = DATA / FOCUS_W450_PRECISION_RUN / "seed0" / "policy.zip"
+# As FOCUS_W450_RUN, to 200K and resumed to 250K: in one go here.
+FOCUS_W450_PRECISION_TRAIN_HINT = continued_from_undiscounted(
+    FOCUS_W450_PRECISION_RUN, "arc", "--focus-fraction 0.5 --goal-precision-weight 0.5", weight=450, steps=250_000)
 CLOSEST_RUN = "sac-legible-arc-w300-demos-undiscounted25-closest"  # --out: started from UNDISCOUNTED_RUN
 CLOSEST_POLICY = DATA / CLOSEST_RUN / "seed0" / "policy.zip"
 CLOSEST_TRAIN_HINT = continued_from_undiscounted(CLOSEST_RUN, "arc",
@@ -200,6 +205,17 @@ class SACFocusW450Planner(SACPlanner):
     train_hint = FOCUS_W450_TRAIN_HINT
 
 
+class SACFocusW450PrecisionPlanner(SACPlanner):
+    """``sac-focus-w450`` with ``sac-precision-w05``'s bonus for holding the tool tip on the goal
+    (w_prec = 0.5 within 3 cm), so that the heavier progress term keeps the precision at the goal
+    (beyond the paper). Trained as ``sac-focus-w450``, all three changes in the one second stage
+    from ``sac-undiscounted``'s 150K checkpoint (its buffer paid again under the new reward)."""
+
+    name = "sac-focus-w450-precision"
+    default_policy = FOCUS_W450_PRECISION_POLICY
+    train_hint = FOCUS_W450_PRECISION_TRAIN_HINT
+
+
 class SACClosestPlanner(SACPlanner):
     """``sac-precision`` with the bonus paid once, for each new closest approach to the goal
     (``goal_precision_rule="closest"``, weight 10 within 3 cm), so that it pays for how close
@@ -262,5 +278,6 @@ RLMixPrecisionPlanner = ablation_of(SACPrecisionPlanner, "RLMixPrecisionPlanner"
 RLMixPrecisionW05Planner = ablation_of(SACPrecisionW05Planner, "RLMixPrecisionW05Planner")
 RLMixFocusPlanner = ablation_of(SACFocusPlanner, "RLMixFocusPlanner")
 RLMixFocusW450Planner = ablation_of(SACFocusW450Planner, "RLMixFocusW450Planner")
+RLMixFocusW450PrecisionPlanner = ablation_of(SACFocusW450PrecisionPlanner, "RLMixFocusW450PrecisionPlanner")
 RLMixClosestPlanner = ablation_of(SACClosestPlanner, "RLMixClosestPlanner")
 RLMixCappedPlanner = ablation_of(SACCappedPlanner, "RLMixCappedPlanner")
