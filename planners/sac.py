@@ -169,9 +169,10 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     another env.
 
     ``start_from`` (a run folder) begins a new run in ``out_dir`` from that run's checkpoint and
-    replay buffer, with ``config``'s learner settings: the same env and demonstrations, but, say,
-    a lower learning rate for the last stretch, or a longer discount
-    (``planners.sac_runs.START_FROM_KEYS``). The step count goes on from the checkpoint's, the
+    replay buffer, with ``config``'s learner settings: the same networks and data, but, say, a
+    lower learning rate for the last stretch, a longer discount, another weight or rule of the
+    reward's legibility and precision terms, a focus on some scenes, or another demonstration
+    library (``planners.sac_runs.START_FROM_KEYS`` and the fields beside it). The step count goes on from the checkpoint's, the
     learning curve starts with the source's rows up to it, and ``config.json`` records where the
     run began (``started_from``); a ``resume`` of it later goes on from its own checkpoint."""
     import json
