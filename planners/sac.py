@@ -172,9 +172,10 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     replay buffer, with ``config``'s learner settings: the same networks and data, but, say, a
     lower learning rate for the last stretch, a longer discount, another weight or rule of the
     reward's legibility and precision terms, a focus on some scenes, or another demonstration
-    library (``planners.sac_runs.START_FROM_KEYS`` and the fields beside it). The step count goes on from the checkpoint's, the
-    learning curve starts with the source's rows up to it, and ``config.json`` records where the
-    run began (``started_from``); a ``resume`` of it later goes on from its own checkpoint."""
+    library (``planners.sac_runs.START_FROM_KEYS`` and the fields beside it). The step count goes
+    on from the checkpoint's, the learning curve starts with the source's rows up to it, and
+    ``config.json`` records where the run began (``started_from``); a ``resume`` of it later goes
+    on from its own checkpoint."""
     import json
 
     from stable_baselines3 import SAC
@@ -190,8 +191,8 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
                              "hold another run of this kind)")
     out_dir = Path(out_dir) if out_dir else default_run_dir(config.env, seed, demos=bool(config.demonstrations))
     check_run_folder(config.env, out_dir, resume, {key: getattr(config, key) for key in TRAINING_KEYS})
-    source, reward_changes = check_start_from(start_from, out_dir, resume, config) if start_from is not None \
-        else (None, [])
+    source, reward_changes, demos_changed_from = check_start_from(start_from, out_dir, resume, config) \
+        if start_from is not None else (None, [], None)
     out_dir.mkdir(parents=True, exist_ok=True)
     buffer_path = out_dir / REPLAY_BUFFER  # compact (planners.replay_store): shipped with the checkpoint
     curve_path = out_dir / "curve.csv"
@@ -267,12 +268,9 @@ def train_sac(seed: int = 0, steps: int = 200_000, out_dir: str | Path | None = 
     model.set_logger(configure_logger(str(log_dir), ["csv"]))
     record = {"seed": seed, "steps": steps, **jsonable(asdict(config))}
     if source is not None:
-        source_demos = recorded_settings(source).get("demonstrations")
         record["started_from"] = {"folder": str(source), "timesteps": at_checkpoint,
                                   **({"reward_changed": reward_changes} if reward_changes else {}),
-                                  **({"demonstrations_changed": source_demos}
-                                     if source_demos and Path(source_demos) != Path(config.demonstrations or "")
-                                     else {})}
+                                  **({"demonstrations_changed": demos_changed_from} if demos_changed_from else {})}
     elif resume and "started_from" in (earlier := recorded_settings(out_dir)):
         record["started_from"] = earlier["started_from"]
     (out_dir / RUN_CONFIG).write_text(json.dumps(record, indent=2))

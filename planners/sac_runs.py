@@ -227,13 +227,15 @@ def run_differences(env: EnvConfig, folder: str | Path, training: dict[str, Any]
     return differing
 
 
-def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config: Any) -> tuple[Path, list[str]]:
+def check_start_from(start_from: str | Path, out_dir: Path, resume: bool,
+                     config: Any) -> tuple[Path, list[str], str | None]:
     """The run folder a new run starts from, checked before anything is written: it has a
     checkpoint, and was trained on this env with the same demonstrations and the settings that
     shape the networks (all but ``START_FROM_KEYS``: the learning rate and, where the reward does
     not discount, gamma; ``START_FROM_REWARD_FIELDS``; and another library of demonstrations where
-    both show some); raises ``RunFolderError`` saying what
-    is wrong. Returns the folder and the reward fields that differ (its buffer is then not taken)."""
+    both show some); raises ``RunFolderError`` saying what is wrong. Returns the folder, the
+    reward fields that differ (its buffer is then paid again) and the source's demonstration
+    library where the new run shows another (None where it shows the same)."""
     source = Path(start_from)
     if resume:
         raise RunFolderError("--start-from begins a new run from another run's checkpoint; --resume continues the "
@@ -253,7 +255,9 @@ def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config
         raise RunFolderError(f"{source}'s rewards were computed with its own gamma (the capped goal term's shaping, "
                              "or the progress term's compensation, discounts): a run started from it cannot change "
                              "gamma")
-    if START_FROM_DEMO_KEY in differing and recorded_settings(source).get(START_FROM_DEMO_KEY) and config.demonstrations:
+    source_demos = recorded_settings(source).get(START_FROM_DEMO_KEY)
+    demos_changed = START_FROM_DEMO_KEY in differing and bool(source_demos) and bool(config.demonstrations)
+    if demos_changed:
         differing.remove(START_FROM_DEMO_KEY)
     reward_changes = [name for name in differing if name in START_FROM_REWARD_FIELDS]
     changeable = (*START_FROM_REWARD_FIELDS, *START_FROM_SAMPLING_FIELDS)
@@ -262,7 +266,7 @@ def check_start_from(start_from: str | Path, out_dir: Path, resume: bool, config
         raise RunFolderError(f"{source} was trained on another env or with other settings ({', '.join(differing)} "
                              f"differ); a run started from it keeps all but {', '.join(START_FROM_KEYS)} (and "
                              f"{', '.join(changeable)}): give that run's options")
-    return source, reward_changes
+    return source, reward_changes, source_demos if demos_changed else None
 
 
 def _same(a: Any, b: Any) -> bool:
