@@ -252,7 +252,8 @@ def train_sac_command(
     eval_every: int | None = typer.Option(None, help="steps between learning-curve evaluations"),
     eval_episodes: int | None = typer.Option(None, help="episodes per learning-curve evaluation"),
     buffer_size: int | None = typer.Option(None, help="replay buffer transitions (default SACConfig's: 1,000,000)"),
-    env_version: str = typer.Option("v1", help="v1 (the real arm's speed limits enforced) or v0 (motor model only)"),
+    env_version: str = typer.Option("v1", help="v1 (the real arm's speed limits enforced), v2 (v1 with the episode's "
+                                                "time observed: for --goal-precision-rule final) or v0 (motor model only)"),
     legibility_weight: float | None = typer.Option(None, help="weight of the legibility reward term (0 = Eq. 1 as published)"),
     legibility_progress_weight: float | None = typer.Option(
         None, help="weight of the legibility term paid per unit of progress (robot.reward)"),
@@ -277,8 +278,9 @@ def train_sac_command(
     goal_precision_radius: float | None = typer.Option(
         None, help="with --goal-precision-weight: metres from the goal where the bonus falls to 0 (0.03)"),
     goal_precision_rule: str | None = typer.Option(
-        None, help="with --goal-precision-weight: hold (default: paid every step by the goal distance) or closest "
-                   "(paid once per new closest approach, so not for arriving early)"),
+        None, help="with --goal-precision-weight: hold (default: paid every step by the goal distance), closest "
+                   "(paid once per new closest approach, so not for arriving early) or final (paid as hold over the "
+                   "episode's last second only; needs --env-version v2)"),
     undiscounted_progress: bool = typer.Option(
         False, help="pay the progress term's step k at gamma^-k, so that its return from the start is the path's "
                     "progress integral whatever the policy's speed (robot.reward; needs --legibility-progress-weight "
@@ -298,7 +300,8 @@ def train_sac_command(
         None, help="which of the library's demonstrations to show: viewpoint names separated by commas (default "
                    "side,top) or 'all' (every drawn viewpoint too: for --continuous-views)"),
 ) -> None:
-    """Soft actor-critic on LegibleReach-v1 (paper Table I; the options are for ablations)."""
+    """Soft actor-critic on LegibleReach-v1 (paper Table I; the options are for ablations; --env-version v2
+    observes the time too)."""
     from dataclasses import replace
 
     try:
@@ -311,9 +314,9 @@ def train_sac_command(
     except ImportError as err:
         _fail(f"SAC training is not available: {err}")
     try:
-        if env_version not in ("v0", "v1"):
-            raise ValueError(f"--env-version must be v0 or v1, got {env_version!r}")
-        make = EnvConfig.v0 if env_version == "v0" else EnvConfig
+        if env_version not in ("v0", "v1", "v2"):
+            raise ValueError(f"--env-version must be v0, v1 or v2, got {env_version!r}")
+        make = EnvConfig.v0 if env_version == "v0" else EnvConfig.v2 if env_version == "v2" else EnvConfig
         env_options = _given(torque_scale=torque_scale, start_noise=start_noise)
         if max_joint_speed is not None:
             env_options["max_joint_speed"] = max_joint_speed if max_joint_speed > 0 else None

@@ -27,8 +27,9 @@ DATA = shipped("data")
 # goal term (``RewardConfig.goal_distance_cap``; "-goal-cap-pull" with its shaping scaled,
 # ``goal_shaping_weight``); "-path": with the cost per metre of path
 # (``RewardConfig.path_length_weight``); "-precision": with the bonus for holding the tool tip on the
-# goal (``RewardConfig.goal_precision_weight``; "-closest" paid once per new closest approach).
-RUN_FOLDERS = {"v1": "sac-v1", "v0": "sac", "legible": "sac-legible", "legible-progress": "sac-legible-progress",
+# goal (``RewardConfig.goal_precision_weight``; "-closest" paid once per new closest approach,
+# "-final" over the episode's last second); "-v2": on LegibleReach-v2 (the time observed).
+RUN_FOLDERS = {"v1": "sac-v1", "v0": "sac", "v2": "sac-v2", "legible": "sac-legible", "legible-progress": "sac-legible-progress",
                "legible-progress-trapezoid": "sac-legible-trapezoid", "legible-progress-score": "sac-legible-score",
                "legible-progress-arc": "sac-legible-arc", "legible-progress-arc-approach": "sac-legible-arc-approach",
                "legible-progress-arc-precision": "sac-legible-arc-precision",
@@ -66,7 +67,10 @@ def run_kind(env: EnvConfig) -> str:
     if env.reward.progress_discount_compensation:
         kind += "-undiscounted"
     if env.reward.goal_precision_weight:
-        kind += "-precision" if env.reward.goal_precision_rule == "hold" else "-closest"
+        rule = env.reward.goal_precision_rule
+        kind += "-precision" if rule == "hold" else f"-{rule}"
+    if env.version == "v2" and kind != "v2":
+        kind += "-v2"
     if env.sampling.viewpoint_range is not None:
         kind = "continuous" if kind == "v1" else f"continuous-{kind}"
     if kind not in RUN_FOLDERS:
@@ -180,7 +184,8 @@ START_FROM_KEYS = ("learning_rate", "gamma")
 # replays its demonstrations under it; a source without a buffer is refilled under the new reward.
 START_FROM_REWARD_FIELDS = ("reward.legibility_progress_weight", "reward.legibility_progress_rule",
                             "reward.goal_precision_weight",
-                            "reward.goal_precision_radius", "reward.goal_precision_rule")
+                            "reward.goal_precision_radius", "reward.goal_precision_rule",
+                            "reward.goal_precision_final_steps")
 # Sampling fields a run started from another may change: which scenes it draws more often. The
 # reward does not depend on them, so the source's buffered transitions are kept as they are.
 START_FROM_SAMPLING_FIELDS = ("sampling.focus_fraction", "sampling.focus_goal_x", "sampling.focus_viewpoints")

@@ -1,4 +1,4 @@
-"""``LegibleReach-v1`` (and ``-v0``): the xArm6 reaches for a goal beside a distraction,
+"""``LegibleReach-v1`` (and ``-v0``, ``-v2``): the xArm6 reaches for a goal beside a distraction,
 legibly for an observer at a given viewpoint.
 
 Each episode samples a goal, a distraction (the paper's ranges, ``ScenarioSampling``) and a
@@ -15,7 +15,7 @@ Action (``control_mode="position"``; Box(joint lower, joint upper, (6,))):
     joint targets in radians, tracked by position servos (the same actuators with PD gains,
     force-limited to the effort limits). Used by behaviour cloning and expert replay.
 
-Observation (Box(-inf, inf, (36,)), float32):
+Observation (Box(-inf, inf, (36,)), float32; (37,) on v2):
 
 =======  ============================================================  =========
 index    quantity                                                      unit
@@ -30,6 +30,7 @@ index    quantity                                                      unit
 28-30    distraction - tool tip                                        m
 31-32    distraction - tool tip, projected into the viewpoint's plane  m
 33-35    viewpoint encoding: unit viewing direction                    -
+36       v2 only: the episode's elapsed share, steps / ``max_steps``    -
 =======  ============================================================  =========
 
 Reward: Eq. 1 of the paper (``robot.reward``); ``info`` carries every term (``reward_goal``,
@@ -63,7 +64,9 @@ distance the tool tip moved in the step: the path's length is charged, not its d
 w_prec * max(0, 1 - d_goal / r_prec), a bounded bonus for holding the tool tip within
 ``goal_precision_radius`` (3 cm) of the goal, where Eq. 1's goal term pulls too weakly to settle it;
 with ``goal_precision_rule="closest"`` it is paid once, for each new closest approach (its sum over
-an episode w_prec * max(0, 1 - min d_goal / r_prec)), so that it does not pay for arriving early.
+an episode w_prec * max(0, 1 - min d_goal / r_prec)), so that it does not pay for arriving early;
+with ``"final"`` (v2 only) it is paid over the episode's last ``goal_precision_final_steps`` (25)
+steps only: for where the tool tip settles, which a policy can time because v2 observes the time.
 
 How the progress term pays a step is ``RewardConfig.legibility_progress_rule``: by default the
 progress is weighted as legibility under equal timing weights it (early progress counts most) and
@@ -81,6 +84,10 @@ Episodes are truncated after ``max_steps``; with ``terminate_on_success`` they e
 
 Version history:
 
+* v2: v1 with the episode's time observed (index 36: steps taken / ``max_steps``), so that a
+  reward paid by the step's place in the episode is Markov for the learner: the precision bonus's
+  ``"final"`` rule, which needs it, and the progress term's discount compensation. Dynamics,
+  limits and reward as v1; ``EnvConfig.v2()``. v1 policies cannot run on it (one input more).
 * v1: the real xArm6's limits (``robot.limits.XARM6_LIMITS``) are enforced in torque mode by a
   speed governor after every 2 ms physics step, as the arm's own controller does: each joint's
   velocity change is capped by its acceleration limit and its speed by 180 deg/s, and the
@@ -115,7 +122,14 @@ from robot.scenario import Scenario, ScenarioSampling, sample_scenario
 from robot.trajectory import PAPER_SUCCESS_TOLERANCE, SUCCESS_TOLERANCE
 from robot.viewpoint import Viewpoint
 
-OBSERVATION_SIZE = 36
+OBSERVATION_SIZE = 36  # v0 and v1; v2 observes the time too (observation_size)
+TIME_OBSERVED_VERSIONS = ("v2",)
+VERSIONS = ("v0", "v1", "v2")
+
+
+def observation_size(version: str) -> int:
+    """The length of the observation ``LegibleReach-{version}`` returns."""
+    return OBSERVATION_SIZE + (version in TIME_OBSERVED_VERSIONS)
 
 
 @dataclass(frozen=True)
@@ -150,6 +164,16 @@ class EnvConfig:
         """``LegibleReach-v0``: motor model, no speed governor."""
         return cls(**{"limits": None, "version": "v0", **overrides})
 
+    @classmethod
+    def v2(cls, **overrides: Any) -> EnvConfig:
+        """``LegibleReach-v2``: v1 with the episode's elapsed share observed."""
+        return cls(**{"version": "v2", **overrides})
+
+    @property
+    def time_observed(self) -> bool:
+        """Whether the observation holds the episode's elapsed share (v2 on)."""
+        return self.version in TIME_OBSERVED_VERSIONS
+
     @property
     def env_id(self) -> str:
         """The Gymnasium id of the env this config makes (``LegibleReach-v1``, ``-v0``)."""
@@ -176,8 +200,8 @@ class EnvConfig:
             raise ValueError(f"torque_scale must lie in (0, 1], got {self.torque_scale}")
         if self.max_joint_speed is not None and self.max_joint_speed <= 0:
             raise ValueError(f"max_joint_speed must be positive or None, got {self.max_joint_speed}")
-        if self.version not in ("v0", "v1"):
-            raise ValueError(f"version must be 'v0' or 'v1', got {self.version!r}")
+        if self.version not in VERSIONS:
+            raise ValueError(f"version must be one of {', '.join(VERSIONS)}, got {self.version!r}")
         if not 0 < self.limit_margin <= 1:
             raise ValueError(f"limit_margin must lie in (0, 1], got {self.limit_margin}")
         # From a config.json: nested configs arrive as dicts, tuples (start_qpos, gains) as lists.
@@ -190,11 +214,19 @@ class EnvConfig:
         for f in fields(self):
             if isinstance(getattr(self, f.name), list):
                 object.__setattr__(self, f.name, tuples_from_json(getattr(self, f.name)))
+        if self.reward.goal_precision_weight and self.reward.goal_precision_rule == "final" and not self.time_observed:
+            raise ValueError(f"the precision bonus's final rule pays by the time left in the episode, which "
+                             f"LegibleReach-{self.version}'s observation does not hold: use v2 (--env-version v2)")
 
 
 def make_v0(**overrides: Any) -> LegibleReachEnv:
     """``LegibleReach-v0``: as trained before v1 (no speed governor)."""
     return LegibleReachEnv(EnvConfig.v0(), **overrides)
+
+
+def make_v2(**overrides: Any) -> LegibleReachEnv:
+    """``LegibleReach-v2``: v1 with the episode's elapsed share observed."""
+    return LegibleReachEnv(EnvConfig.v2(), **overrides)
 
 
 class LegibleReachEnv(gym.Env):
@@ -211,7 +243,8 @@ class LegibleReachEnv(gym.Env):
         self._configure_actuators()
         self._goal_body = self.model.body("goal").mocapid[0]
         self._distraction_body = self.model.body("distraction").mocapid[0]
-        self.observation_space = spaces.Box(-np.inf, np.inf, (OBSERVATION_SIZE,), dtype=np.float32)
+        self._observation_size = observation_size(self.config.version)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (self._observation_size,), dtype=np.float32)
         if self.config.control_mode == "torque":
             self.action_space = spaces.Box(-1.0, 1.0, (6,), dtype=np.float32)
         else:
@@ -276,7 +309,7 @@ class LegibleReachEnv(gym.Env):
         self._goal = np.asarray(self.scenario.goal, dtype=float)
         self._distraction = np.asarray(self.scenario.distraction, dtype=float)
         # Parts of the observation that stay fixed through an episode.
-        self._obs_buffer = np.zeros(OBSERVATION_SIZE, dtype=np.float32)
+        self._obs_buffer = np.zeros(self._observation_size, dtype=np.float32)
         self._obs_buffer[19:22], self._obs_buffer[22:25] = self._goal, self._distraction
         self._obs_buffer[33:36] = self.scenario.viewpoint.encoding()
         self.data.mocap_pos[self._goal_body] = self.scenario.goal
@@ -394,6 +427,8 @@ class LegibleReachEnv(gym.Env):
         obs[28:31] = to_distraction = self._distraction - tip
         offset = self._viewpoint.project_offset(to_distraction, tip)
         obs[31:33] = offset
+        if self._observation_size > OBSERVATION_SIZE:
+            obs[36] = self._steps / self.config.max_steps
         d_goal = math.sqrt(float(to_goal @ to_goal))
         reward = self.config.reward
         belief = progress = paid = step_travel = None
@@ -417,7 +452,8 @@ class LegibleReachEnv(gym.Env):
             self._best_remaining, self._last_belief = best, belief
         info = reward_from_quantities(d_goal, math.hypot(offset[0], offset[1]),
                                       rotation_angle(quat, self._goal_quat), float(tip[2]), reward, belief, progress,
-                                      paid, self._last_d_goal, step_travel, max(self._steps - 1, 0), closest_before)
+                                      paid, self._last_d_goal, step_travel, max(self._steps - 1, 0), closest_before,
+                                      max(self.config.max_steps - self._steps, 0))
         self._last_d_goal = d_goal
         info["is_success"] = d_goal <= self.config.success_tolerance
         info["is_success_10cm"] = d_goal <= self.config.paper_success_tolerance

@@ -129,6 +129,11 @@ for each new closest approach, as the progress term pays progress:
 
 with d_best the smallest goal distance before the step, so that its sum over an episode is
 w_prec * B(closest approach): a function of how close the path comes, not of when or for how long.
+The rule ``"final"`` pays ``"hold"``'s bonus only over the episode's last
+``goal_precision_final_steps`` steps (25: its last second), so that it pays for where the tool tip
+settles and not for arriving early: an arrival a second sooner earns nothing more. A policy can
+only learn when that is if it sees the time, so the rule needs ``LegibleReach-v2``, whose
+observation holds the episode's elapsed share (``robot.env``).
 
 ``bench/bench_reward_proxy.py`` measures how well each rule's integral stands for legibility to
 the goal under equal timing (docs/planners.md). Progress made where the observer leans towards
@@ -143,8 +148,9 @@ from dataclasses import dataclass
 import numpy as np
 
 PROGRESS_RULES = ("score", "trapezoid", "end", "arc", "arc-approach")
-# How the precision bonus pays: every step by the goal distance, or once per new closest approach.
-PRECISION_RULES = ("hold", "closest")
+# How the precision bonus pays: every step by the goal distance, once per new closest approach, or
+# every step of the episode's last goal_precision_final_steps only.
+PRECISION_RULES = ("hold", "closest", "final")
 # The rules that measure progress along the path travelled, s / (s + d_goal).
 ARC_RULES = ("arc", "arc-approach")
 
@@ -172,6 +178,7 @@ class RewardConfig:
     goal_precision_weight: float = 0.0  # beyond the paper; w_prec of r_precision, per step on the goal (0 = off)
     goal_precision_radius: float = 0.03  # r_prec, metres: where the precision bonus falls to 0
     goal_precision_rule: str = "hold"  # how the bonus pays (PRECISION_RULES)
+    goal_precision_final_steps: int = 25  # the "final" rule pays over the episode's last N steps (1 s)
 
     def __post_init__(self) -> None:
         if self.legibility_weight < 0 or self.legibility_progress_weight < 0:
@@ -198,6 +205,9 @@ class RewardConfig:
         if self.goal_precision_rule not in PRECISION_RULES:
             raise ValueError(f"goal_precision_rule must be one of {', '.join(PRECISION_RULES)}, "
                              f"got {self.goal_precision_rule!r}")
+        if self.goal_precision_final_steps < 1:
+            raise ValueError(f"goal_precision_final_steps must be a positive number of steps, "
+                             f"got {self.goal_precision_final_steps}")
         if self.progress_discount_compensation and not self.legibility_progress_weight:
             raise ValueError("progress_discount_compensation compensates the progress term's discount: it needs "
                              "legibility_progress_weight")
@@ -321,7 +331,8 @@ def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, heigh
                            config: RewardConfig = RewardConfig(), goal_belief: float | None = None,
                            progress: float | None = None, progress_belief: float | None = None,
                            previous_d_goal: float | None = None, step_travel: float | None = None,
-                           step: int | None = None, previous_closest_d_goal: float | None = None) -> dict[str, float]:
+                           step: int | None = None, previous_closest_d_goal: float | None = None,
+                           steps_left: int | None = None) -> dict[str, float]:
     """Eq. 1 from its four raw quantities (the env computes them once per step and shares
     them with the observation), plus the legibility terms from the observer's ``goal_belief``
     when their weights are set; ``progress`` is the progress measure this step makes and
@@ -331,7 +342,8 @@ def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, heigh
     ``step_travel``, the distance the tool tip moved in the step; with
     ``progress_discount_compensation``, ``step`` (0 for the episode's first) sets the progress
     term's factor gamma^-step; under the ``"closest"`` precision rule ``previous_closest_d_goal`` is
-    the smallest goal distance before the step."""
+    the smallest goal distance before the step, and under ``"final"`` ``steps_left`` is how many
+    steps the episode has after this one (0 for its last)."""
     cap = config.goal_distance_cap
     extra: dict[str, float] = {}
     reward_goal = -config.goal_weight * (d_goal if cap is None else min(d_goal, cap))
@@ -356,6 +368,11 @@ def reward_from_quantities(d_goal: float, d_distract: float, e_rot: float, heigh
     if config.goal_precision_weight:
         if config.goal_precision_rule == "hold":
             terms["reward_goal_precision"] = goal_precision_bonus(d_goal, config)
+        elif config.goal_precision_rule == "final":
+            if steps_left is None or steps_left < 0:
+                raise ValueError(f"the precision bonus's final rule needs the steps left in the episode, got {steps_left}")
+            terms["reward_goal_precision"] = (goal_precision_bonus(d_goal, config)
+                                              if steps_left < config.goal_precision_final_steps else 0.0)
         else:
             if previous_closest_d_goal is None:
                 raise ValueError("the precision bonus's closest rule needs the smallest goal distance before the step")
