@@ -281,6 +281,8 @@ def train_sac_command(
         None, help="with --goal-precision-weight: hold (default: paid every step by the goal distance), closest "
                    "(paid once per new closest approach, so not for arriving early) or final (paid as hold over the "
                    "episode's last second only; needs --env-version v2)"),
+    goal_precision_final_steps: int | None = typer.Option(
+        None, min=1, help="with --goal-precision-rule final: pay over the episode's last N steps (25: 1 s)"),
     undiscounted_progress: bool = typer.Option(
         False, help="pay the progress term's step k at gamma^-k, so that its return from the start is the path's "
                     "progress integral whatever the policy's speed (robot.reward; needs --legibility-progress-weight "
@@ -320,6 +322,8 @@ def train_sac_command(
         env_options = _given(torque_scale=torque_scale, start_noise=start_noise)
         if max_joint_speed is not None:
             env_options["max_joint_speed"] = max_joint_speed if max_joint_speed > 0 else None
+        if goal_precision_final_steps is not None and goal_precision_rule != "final":
+            raise ValueError("--goal-precision-final-steps needs --goal-precision-rule final")
         if (goal_precision_radius is not None or goal_precision_rule is not None) and not goal_precision_weight:
             raise ValueError("--goal-precision-radius and --goal-precision-rule need --goal-precision-weight "
                              "(the bonus is off without it)")
@@ -331,7 +335,8 @@ def train_sac_command(
                                 progress_discount_compensation=undiscounted_progress or None,
                                 progress_compensation_steps=undiscounted_progress_steps,
                                 goal_precision_weight=goal_precision_weight, goal_precision_radius=goal_precision_radius,
-                                goal_precision_rule=goal_precision_rule)
+                                goal_precision_rule=goal_precision_rule,
+                                goal_precision_final_steps=goal_precision_final_steps)
         if reward_options:
             env_options["reward"] = RewardConfig(**reward_options, **_given(shaping_discount=gamma))
         sampling_options = _focus_options(focus_fraction, focus_goal_x, focus_view)

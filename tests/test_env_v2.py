@@ -93,6 +93,9 @@ def test_the_final_rule_needs_the_time_observed():
                                       "final", "--steps", "10", "--out", "/nonexistent/never"])
     words = " ".join(result.output.replace("│", " ").split())
     assert result.exit_code == 2 and "does not hold: use v2 (--env-version v2)" in words
+    result = CliRunner().invoke(app, ["train", "sac", "--env-version", "v2", "--goal-precision-weight", "0.5",
+                                      "--goal-precision-final-steps", "10", "--steps", "10"])
+    assert result.exit_code == 2 and "needs --goal-precision-rule final" in " ".join(result.output.replace("│", " ").split())
 
 
 def test_v2_runs_have_folders_of_their_own():
