@@ -60,6 +60,9 @@ SHIPPED = {
     "rlmix-focus-w450": "planners.sac_variants:RLMixFocusW450Planner",
     "sac-focus-w450-precision": "planners.sac_variants:SACFocusW450PrecisionPlanner",
     "rlmix-focus-w450-precision": "planners.sac_variants:RLMixFocusW450PrecisionPlanner",
+    # ... to 200K, shown demonstrations of more near-base top-view scenes (data/demos-views-focus).
+    "sac-focus-demos": "planners.sac_variants:SACFocusDemosPlanner",
+    "rlmix-focus-demos": "planners.sac_variants:RLMixFocusDemosPlanner",
     # ... the same bonus paid once per new closest approach (not for arriving early).
     "sac-closest": "planners.sac_variants:SACClosestPlanner",
     "rlmix-closest": "planners.sac_variants:RLMixClosestPlanner",

@@ -31,13 +31,13 @@ UNDISCOUNTED_TRAIN_HINT = ("legible train sac --seed 0 --eval-episodes 40 --legi
 
 
 def continued_from_undiscounted(run: str, rule: str, options: str = "", weight: int = 300,
-                                steps: int = 200_000) -> str:
+                                steps: int = 200_000, demos: str = "data/demos-views") -> str:
     """The second stage of a run begun from ``UNDISCOUNTED_RUN``'s 150K checkpoint (its first is
     UNDISCOUNTED_TRAIN_HINT to 150K): its reward with the progress ``rule`` at ``weight`` and
-    ``options``, to ``steps`` in all."""
+    ``options``, shown the ``demos`` library, to ``steps`` in all."""
     return (f"legible train sac --seed 0 --eval-episodes 40 --legibility-progress-weight {weight} "
             f"--legibility-progress-rule {rule} --undiscounted-progress --undiscounted-progress-steps 25 "
-            f"{options + ' ' if options else ''}--demos data/demos-views --start-from data/{UNDISCOUNTED_RUN}/seed0 "
+            f"{options + ' ' if options else ''}--demos {demos} --start-from data/{UNDISCOUNTED_RUN}/seed0 "
             f"--out data/{run}/seed0 --steps {steps}")
 
 
@@ -63,6 +63,12 @@ FOCUS_W450_PRECISION_POLICY = DATA / FOCUS_W450_PRECISION_RUN / "seed0" / "polic
 # As FOCUS_W450_RUN, to 200K and resumed to 250K: in one go here.
 FOCUS_W450_PRECISION_TRAIN_HINT = continued_from_undiscounted(
     FOCUS_W450_PRECISION_RUN, "arc", "--focus-fraction 0.5 --goal-precision-weight 0.5", weight=450, steps=250_000)
+# As FOCUS_W450_PRECISION_RUN to 200K, shown the demonstrations with more near-base top scenes.
+FOCUS_DEMOS_RUN = "sac-legible-arc-w450-demosfocus-undiscounted25-focus-precision05"  # --out: from UNDISCOUNTED_RUN
+FOCUS_DEMOS_POLICY = DATA / FOCUS_DEMOS_RUN / "seed0" / "policy.zip"
+FOCUS_DEMOS_TRAIN_HINT = continued_from_undiscounted(
+    FOCUS_DEMOS_RUN, "arc", "--focus-fraction 0.5 --goal-precision-weight 0.5", weight=450,
+    demos="data/demos-views-focus")
 CLOSEST_RUN = "sac-legible-arc-w300-demos-undiscounted25-closest"  # --out: started from UNDISCOUNTED_RUN
 CLOSEST_POLICY = DATA / CLOSEST_RUN / "seed0" / "policy.zip"
 CLOSEST_TRAIN_HINT = continued_from_undiscounted(CLOSEST_RUN, "arc",
@@ -216,6 +222,17 @@ class SACFocusW450PrecisionPlanner(SACPlanner):
     train_hint = FOCUS_W450_PRECISION_TRAIN_HINT
 
 
+class SACFocusDemosPlanner(SACPlanner):
+    """``sac-focus-w450-precision`` (to 200K) shown demonstrations of more near-base top-view
+    scenes (``data/demos-views-focus``: 72 of its 100 top goals at x < 0.40 m, 29 in
+    ``data/demos-views``), where its top view trailed the expert (beyond the paper). Trained from
+    ``sac-undiscounted``'s 150K checkpoint, its buffer paid again under the new reward, 50K steps."""
+
+    name = "sac-focus-demos"
+    default_policy = FOCUS_DEMOS_POLICY
+    train_hint = FOCUS_DEMOS_TRAIN_HINT
+
+
 class SACClosestPlanner(SACPlanner):
     """``sac-precision`` with the bonus paid once, for each new closest approach to the goal
     (``goal_precision_rule="closest"``, weight 10 within 3 cm), so that it pays for how close
@@ -279,5 +296,6 @@ RLMixPrecisionW05Planner = ablation_of(SACPrecisionW05Planner, "RLMixPrecisionW0
 RLMixFocusPlanner = ablation_of(SACFocusPlanner, "RLMixFocusPlanner")
 RLMixFocusW450Planner = ablation_of(SACFocusW450Planner, "RLMixFocusW450Planner")
 RLMixFocusW450PrecisionPlanner = ablation_of(SACFocusW450PrecisionPlanner, "RLMixFocusW450PrecisionPlanner")
+RLMixFocusDemosPlanner = ablation_of(SACFocusDemosPlanner, "RLMixFocusDemosPlanner")
 RLMixClosestPlanner = ablation_of(SACClosestPlanner, "RLMixClosestPlanner")
 RLMixCappedPlanner = ablation_of(SACCappedPlanner, "RLMixCappedPlanner")
