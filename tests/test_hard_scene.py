@@ -150,3 +150,18 @@ def test_the_shipped_progress_rule_policies_rise_from_the_side_and_swing_from_th
     assert rows[policy, "side"]["rise_over_straight"] == pytest.approx(rise, abs=0.002)
     assert rows[policy, "top"]["sideways_swing"] == pytest.approx(swing, abs=0.002)
     assert not rows[ablation, "top"]["meets_target"]
+
+
+@pytest.mark.slow
+def test_the_shipped_focus_demos_policy_rises_from_the_side_but_seed_0_does_not_swing_from_the_top():
+    """The README's hard-scene figures for sac-focus-demos (seed 0, 200K, the planner's policy):
+    +0.113 m over the straight reach from the side (met), 0.027 m sideways from the top, short of
+    the 5 cm target (seeds 1 and 2 swing 0.074 and 0.061 m: the README gives all three)."""
+    from planners.base import make_planner
+
+    rows = {(r["planner"], r["viewpoint"]): r for r in hard_scene_rows(
+        {"sac-focus-demos": make_planner("sac-focus-demos")}, make_planner("straight"))}
+    assert rows["sac-focus-demos", "side"]["meets_target"], rows
+    assert rows["sac-focus-demos", "side"]["rise_over_straight"] == pytest.approx(0.113, abs=0.002)
+    assert not rows["sac-focus-demos", "top"]["meets_target"]
+    assert rows["sac-focus-demos", "top"]["sideways_swing"] == pytest.approx(0.027, abs=0.002)
