@@ -63,6 +63,9 @@ SHIPPED = {
     # ... to 200K, shown demonstrations of more near-base top-view scenes (data/demos-views-focus).
     "sac-focus-demos": "planners.sac_variants:SACFocusDemosPlanner",
     "rlmix-focus-demos": "planners.sac_variants:RLMixFocusDemosPlanner",
+    # On LegibleReach-v2 (time observed), the precision bonus paid over the last second only.
+    "sac-v2-final": "planners.sac_variants:SACV2FinalPlanner",
+    "rlmix-v2-final": "planners.sac_variants:RLMixV2FinalPlanner",
     # ... the same bonus paid once per new closest approach (not for arriving early).
     "sac-closest": "planners.sac_variants:SACClosestPlanner",
     "rlmix-closest": "planners.sac_variants:RLMixClosestPlanner",

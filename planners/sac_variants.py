@@ -69,6 +69,13 @@ FOCUS_DEMOS_POLICY = DATA / FOCUS_DEMOS_RUN / "seed0" / "policy.zip"
 FOCUS_DEMOS_TRAIN_HINT = continued_from_undiscounted(
     FOCUS_DEMOS_RUN, "arc", "--focus-fraction 0.5 --goal-precision-weight 0.5", weight=450,
     demos="data/demos-views-focus")
+# On LegibleReach-v2 from scratch: the focus-demos reward with the bonus paid over the last second only.
+V2_FINAL_RUN = "sac-legible-arc-w450-demosfocus-undiscounted25-focus-final2-v2"  # --out: no default folder
+V2_FINAL_POLICY = DATA / V2_FINAL_RUN / "seed0" / "policy.zip"
+V2_FINAL_TRAIN_HINT = ("legible train sac --seed 0 --env-version v2 --eval-episodes 40 --legibility-progress-weight 450 "
+                       "--legibility-progress-rule arc --undiscounted-progress --undiscounted-progress-steps 25 "
+                       "--focus-fraction 0.5 --goal-precision-weight 2 --goal-precision-rule final "
+                       f"--demos data/demos-views-focus --out data/{V2_FINAL_RUN}/seed0 --steps 150000")
 CLOSEST_RUN = "sac-legible-arc-w300-demos-undiscounted25-closest"  # --out: started from UNDISCOUNTED_RUN
 CLOSEST_POLICY = DATA / CLOSEST_RUN / "seed0" / "policy.zip"
 CLOSEST_TRAIN_HINT = continued_from_undiscounted(CLOSEST_RUN, "arc",
@@ -233,6 +240,18 @@ class SACFocusDemosPlanner(SACPlanner):
     train_hint = FOCUS_DEMOS_TRAIN_HINT
 
 
+class SACV2FinalPlanner(SACPlanner):
+    """SAC on ``LegibleReach-v2`` (the episode's time observed) with ``sac-focus-demos``' reward
+    and scenes, but the precision bonus paid over the episode's last second only (the ``"final"``
+    rule, w_prec = 2 within 3 cm), so that it pays for where the tool tip settles and not for
+    arriving early (beyond the paper). Trained from scratch, in one stage; its v2 policy cannot run
+    on v1 (one input more)."""
+
+    name = "sac-v2-final"
+    default_policy = V2_FINAL_POLICY
+    train_hint = V2_FINAL_TRAIN_HINT
+
+
 class SACClosestPlanner(SACPlanner):
     """``sac-precision`` with the bonus paid once, for each new closest approach to the goal
     (``goal_precision_rule="closest"``, weight 10 within 3 cm), so that it pays for how close
@@ -297,5 +316,6 @@ RLMixFocusPlanner = ablation_of(SACFocusPlanner, "RLMixFocusPlanner")
 RLMixFocusW450Planner = ablation_of(SACFocusW450Planner, "RLMixFocusW450Planner")
 RLMixFocusW450PrecisionPlanner = ablation_of(SACFocusW450PrecisionPlanner, "RLMixFocusW450PrecisionPlanner")
 RLMixFocusDemosPlanner = ablation_of(SACFocusDemosPlanner, "RLMixFocusDemosPlanner")
+RLMixV2FinalPlanner = ablation_of(SACV2FinalPlanner, "RLMixV2FinalPlanner")
 RLMixClosestPlanner = ablation_of(SACClosestPlanner, "RLMixClosestPlanner")
 RLMixCappedPlanner = ablation_of(SACCappedPlanner, "RLMixCappedPlanner")

@@ -132,7 +132,8 @@ def test_the_shipped_progress_reward_policy_rises_from_the_side_and_swings_from_
 
 @pytest.mark.slow
 @pytest.mark.parametrize("rule, rise, swing", [("score", 0.114, 0.061), ("arc", 0.112, 0.095),
-                                               ("arc-w300-demos", 0.115, 0.085), ("undiscounted", 0.120, 0.076)])
+                                               ("arc-w300-demos", 0.115, 0.085), ("undiscounted", 0.120, 0.076),
+                                               ("v2-final", 0.127, 0.060)])
 def test_the_shipped_progress_rule_policies_rise_from_the_side_and_swing_from_the_top(rule, rise, swing):
     """The README's hard-scene figures for sac-score and sac-arc (seed 0, 200K; the progress term
     under the score and the arc rule, weight 150): +0.114 m and +0.112 m over the straight reach
@@ -140,7 +141,8 @@ def test_the_shipped_progress_rule_policies_rise_from_the_side_and_swing_from_th
     side from the top, does not swing (0.013 m and 0.016 m). sac-arc-w300-demos (seed 0, 200K;
     arc at weight 300 with the demonstrations): +0.115 m and 0.085 m, its RL-Mix 0.016 m.
     sac-undiscounted (the same with the progress term undiscounted over 25 steps; seed 0, 200K):
-    +0.120 m and 0.076 m, its RL-Mix 0.017 m."""
+    +0.120 m and 0.076 m, its RL-Mix 0.017 m. sac-v2-final (LegibleReach-v2, the precision bonus
+    over the last second; seed 0, 150K): +0.127 m and 0.060 m, its RL-Mix 0.033 m."""
     from planners.base import make_planner
 
     policy, ablation = f"sac-{rule}", f"rlmix-{rule}"
