@@ -124,7 +124,7 @@ def test_train_sac_runs_a_few_hundred_steps(tmp_path):
 
 def test_train_sac_rejects_bad_options(tmp_path):
     result, output = invoke("train", "sac", "--env-version", "v7", "--out", str(tmp_path))
-    assert result.exit_code == 2 and "v0 or v1" in output
+    assert result.exit_code == 2 and "v0, v1 or v2" in output
     assert not (tmp_path / "policy.zip").exists()
 
 
