@@ -309,15 +309,15 @@ def train_sac_command(
     try:
         from planners.demos import DemoError
         from planners.sac import RunFolderError, SACConfig, train_sac
-        from robot.env import EnvConfig
+        from robot.env import VERSIONS, EnvConfig
         from robot.reward import RewardConfig
         from robot.scenario import ScenarioSampling
         from robot.viewpoint import ViewpointRange
     except ImportError as err:
         _fail(f"SAC training is not available: {err}")
     try:
-        if env_version not in ("v0", "v1", "v2"):
-            raise ValueError(f"--env-version must be v0, v1 or v2, got {env_version!r}")
+        if env_version not in VERSIONS:
+            raise ValueError(f"--env-version must be {', '.join(VERSIONS[:-1])} or {VERSIONS[-1]}, got {env_version!r}")
         make = EnvConfig.v0 if env_version == "v0" else EnvConfig.v2 if env_version == "v2" else EnvConfig
         env_options = _given(torque_scale=torque_scale, start_noise=start_noise)
         if max_joint_speed is not None:

@@ -122,14 +122,9 @@ from robot.scenario import Scenario, ScenarioSampling, sample_scenario
 from robot.trajectory import PAPER_SUCCESS_TOLERANCE, SUCCESS_TOLERANCE
 from robot.viewpoint import Viewpoint
 
-OBSERVATION_SIZE = 36  # v0 and v1; v2 observes the time too (observation_size)
+OBSERVATION_SIZE = 36  # v0 and v1; v2 observes the time too (EnvConfig.observation_size)
 TIME_OBSERVED_VERSIONS = ("v2",)
 VERSIONS = ("v0", "v1", "v2")
-
-
-def observation_size(version: str) -> int:
-    """The length of the observation ``LegibleReach-{version}`` returns."""
-    return OBSERVATION_SIZE + (version in TIME_OBSERVED_VERSIONS)
 
 
 @dataclass(frozen=True)
@@ -173,6 +168,11 @@ class EnvConfig:
     def time_observed(self) -> bool:
         """Whether the observation holds the episode's elapsed share (v2 on)."""
         return self.version in TIME_OBSERVED_VERSIONS
+
+    @property
+    def observation_size(self) -> int:
+        """The length of the observation this config's env returns."""
+        return OBSERVATION_SIZE + self.time_observed
 
     @property
     def env_id(self) -> str:
@@ -243,8 +243,8 @@ class LegibleReachEnv(gym.Env):
         self._configure_actuators()
         self._goal_body = self.model.body("goal").mocapid[0]
         self._distraction_body = self.model.body("distraction").mocapid[0]
-        self._observation_size = observation_size(self.config.version)
-        self.observation_space = spaces.Box(-np.inf, np.inf, (self._observation_size,), dtype=np.float32)
+        self._time_observed = self.config.time_observed
+        self.observation_space = spaces.Box(-np.inf, np.inf, (self.config.observation_size,), dtype=np.float32)
         if self.config.control_mode == "torque":
             self.action_space = spaces.Box(-1.0, 1.0, (6,), dtype=np.float32)
         else:
@@ -309,7 +309,7 @@ class LegibleReachEnv(gym.Env):
         self._goal = np.asarray(self.scenario.goal, dtype=float)
         self._distraction = np.asarray(self.scenario.distraction, dtype=float)
         # Parts of the observation that stay fixed through an episode.
-        self._obs_buffer = np.zeros(self._observation_size, dtype=np.float32)
+        self._obs_buffer = np.zeros(self.config.observation_size, dtype=np.float32)
         self._obs_buffer[19:22], self._obs_buffer[22:25] = self._goal, self._distraction
         self._obs_buffer[33:36] = self.scenario.viewpoint.encoding()
         self.data.mocap_pos[self._goal_body] = self.scenario.goal
@@ -427,7 +427,7 @@ class LegibleReachEnv(gym.Env):
         obs[28:31] = to_distraction = self._distraction - tip
         offset = self._viewpoint.project_offset(to_distraction, tip)
         obs[31:33] = offset
-        if self._observation_size > OBSERVATION_SIZE:
+        if self._time_observed:
             obs[36] = self._steps / self.config.max_steps
         d_goal = math.sqrt(float(to_goal @ to_goal))
         reward = self.config.reward

@@ -14,7 +14,7 @@ from app.cli import app
 from planners.reward_relabel import relabel_rewards
 from planners.sac import RunFolderError, SACPlanner, default_run_dir, train_sac
 from planners.sac_runs import RUN_FOLDERS, START_FROM_REWARD_FIELDS, describe_training, run_kind
-from robot.env import OBSERVATION_SIZE, EnvConfig, LegibleReachEnv, observation_size
+from robot.env import OBSERVATION_SIZE, EnvConfig, LegibleReachEnv
 from robot.reward import RewardConfig, reward_from_quantities
 from robot.scenario import Scenario
 from tests.test_goal_precision import PLAIN, PRECISE, _reach_near_the_goal
@@ -38,7 +38,7 @@ def _observations(config: EnvConfig) -> np.ndarray:
 
 def test_v2_observes_the_elapsed_share_of_the_episode_and_moves_as_v1():
     v1, v2 = EnvConfig(max_steps=30), EnvConfig.v2(max_steps=30)
-    assert (observation_size("v1"), observation_size("v2")) == (OBSERVATION_SIZE, OBSERVATION_SIZE + 1) == (36, 37)
+    assert (v1.observation_size, v2.observation_size) == (OBSERVATION_SIZE, OBSERVATION_SIZE + 1) == (36, 37)
     before, after = _observations(v1), _observations(v2)
     assert before.shape == (31, 36) and after.shape == (31, 37)
     np.testing.assert_array_equal(after[:, :36], before)  # the same dynamics, limits and observation
