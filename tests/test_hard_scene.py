@@ -167,3 +167,23 @@ def test_the_shipped_focus_demos_policy_rises_from_the_side_but_seed_0_does_not_
     assert rows["sac-focus-demos", "side"]["rise_over_straight"] == pytest.approx(0.113, abs=0.002)
     assert not rows["sac-focus-demos", "top"]["meets_target"]
     assert rows["sac-focus-demos", "top"]["sideways_swing"] == pytest.approx(0.027, abs=0.002)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed, rise, swing", [(1, 0.126, 0.074), (2, 0.128, 0.061)])
+def test_every_shipped_seed_of_the_v2_final_policy_rises_from_the_side_and_swings_from_the_top(seed, rise, swing):
+    """The README's per-seed hard-scene figures for sac-v2-final, the sac-legible condition's
+    planner (150K; seed 0 is pinned above): seed 1 +0.126 m over the straight reach from the side
+    and 0.074 m sideways from the top, seed 2 +0.128 m and 0.061 m; their RL-Mix, told the side
+    from the top, does not swing (0.029 m, 0.012 m)."""
+    from planners.base import make_planner
+    from planners.sac_variants import V2_FINAL_POLICY
+
+    policy = V2_FINAL_POLICY.parent.parent / f"seed{seed}" / "policy.zip"
+    rows = {(r["planner"], r["viewpoint"]): r for r in hard_scene_rows(
+        {"sac-v2-final": make_planner("sac-v2-final", policy_path=policy),
+         "rlmix-v2-final": make_planner("rlmix-v2-final", policy_path=policy)}, make_planner("straight"))}
+    assert rows["sac-v2-final", "side"]["meets_target"] and rows["sac-v2-final", "top"]["meets_target"], rows
+    assert rows["sac-v2-final", "side"]["rise_over_straight"] == pytest.approx(rise, abs=0.002)
+    assert rows["sac-v2-final", "top"]["sideways_swing"] == pytest.approx(swing, abs=0.002)
+    assert not rows["rlmix-v2-final", "top"]["meets_target"]
