@@ -21,17 +21,18 @@ from contextlib import contextmanager
 
 import mujoco
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 from planners.base import make_planner
 from planners.evaluate import EvaluationConfig
-from robot.limits import XARM6_LIMITS
-from robot.model import forward_kinematics, load_model
+from robot.kinematics import trajectory_from_joints
+from robot.limits import XARM6_LIMITS, motion_peaks
+from robot.model import load_model
 from robot.scenario import Scenario
+from robot.timing import RetimingConfig, interpolated_peaks
 from robot.viewpoint import Viewpoint
 
 RATES = (25, 50, 100)  # Hz; the env's physics runs at 500 Hz
-PLAY_RATE = 250.0  # Hz, as robot.timing.RetimingConfig.check_rate and the xArm export
+PLAY_RATE = RetimingConfig().check_rate  # Hz: the retiming check's, and the xArm export's stream
 
 
 @contextmanager
@@ -53,15 +54,6 @@ def physics_poses() -> Iterator[list[np.ndarray]]:
         mujoco.mj_step = real_step
 
 
-def peak_tip_speed(times: np.ndarray, joints: np.ndarray, model, data, rate: float | None) -> float:
-    """Peak tool-tip speed of the joint angles as given (``rate`` None) or PCHIP-interpolated at ``rate``."""
-    if rate is not None:
-        fine = np.arange(0.0, times[-1] + 1e-9, 1.0 / rate)
-        joints, times = PchipInterpolator(times, joints, axis=0)(fine), fine
-    tips = np.array([forward_kinematics(model, data, q)[0] for q in joints])
-    return float(np.max(np.linalg.norm(np.diff(tips, axis=0), axis=1) / np.diff(times)))
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--episodes", type=int, default=10, help="held-out scenes per view")
@@ -69,7 +61,6 @@ def main() -> None:
     parser.add_argument("--view", action="append", help="viewpoints (default: side and top)")
     args = parser.parse_args()
     model = load_model()
-    data = mujoco.MjData(model)
     physics_dt = float(model.opt.timestep)
     limit = XARM6_LIMITS.tool_speed
     seed_base = EvaluationConfig().seed_base
@@ -82,11 +73,12 @@ def main() -> None:
                 with physics_poses() as poses:
                     trajectory = planner.plan(scenario)
                 joints = np.vstack([np.array(poses), trajectory.joints[-1]])
-                times = np.arange(len(joints)) * physics_dt
-                simulated.append(peak_tip_speed(times, joints, model, data, None))
+                motion = trajectory_from_joints(np.arange(len(joints)) * physics_dt, joints, scenario, name, model)
+                simulated.append(motion_peaks(motion.times, motion.joints, motion.tip_positions).tool_speed)
                 for rate in RATES:
                     every = int(round(1.0 / (rate * physics_dt)))
-                    played[rate].append(peak_tip_speed(times[::every], joints[::every], model, data, PLAY_RATE))
+                    record = trajectory_from_joints(motion.times[::every], motion.joints[::every], scenario, name, model)
+                    played[rate].append(interpolated_peaks(record, PLAY_RATE).tool_speed)
         sim = np.array(simulated)
         print(f"{name}: {len(sim)} motions, simulated peak tool-tip speed {sim.max():.3f} m/s (limit {limit:g})")
         for rate in RATES:
