@@ -318,7 +318,6 @@ def train_sac_command(
     try:
         if env_version not in VERSIONS:
             raise ValueError(f"--env-version must be {', '.join(VERSIONS[:-1])} or {VERSIONS[-1]}, got {env_version!r}")
-        make = EnvConfig.v0 if env_version == "v0" else EnvConfig.v2 if env_version == "v2" else EnvConfig
         env_options = _given(torque_scale=torque_scale, start_noise=start_noise)
         if max_joint_speed is not None:
             env_options["max_joint_speed"] = max_joint_speed if max_joint_speed > 0 else None
@@ -353,7 +352,7 @@ def train_sac_command(
             config_options: dict[str, Any] = {"demo_viewpoints": views}
         else:
             config_options = {}
-        config = replace(SACConfig(), env=make(**env_options), **config_options,
+        config = replace(SACConfig(), env=EnvConfig.of_version(env_version, **env_options), **config_options,
                          **_given(learning_rate=learning_rate, gamma=gamma, eval_every=eval_every, eval_episodes=eval_episodes,
                                   buffer_size=buffer_size, demo_fraction=demo_fraction,
                                   demonstrations=str(demos) if demos else None))

@@ -164,6 +164,11 @@ class EnvConfig:
         """``LegibleReach-v2``: v1 with the episode's elapsed share observed."""
         return cls(**{"version": "v2", **overrides})
 
+    @classmethod
+    def of_version(cls, version: str, **overrides: Any) -> EnvConfig:
+        """The config of ``LegibleReach-{version}`` (``VERSIONS``), with ``overrides``."""
+        return cls.v0(**overrides) if version == "v0" else cls(**{"version": version, **overrides})
+
     @property
     def time_observed(self) -> bool:
         """Whether the observation holds the episode's elapsed share (v2 on)."""

@@ -36,6 +36,15 @@ def _observations(config: EnvConfig) -> np.ndarray:
     return np.array(observations)
 
 
+def test_of_version_gives_each_versions_own_config():
+    """``--env-version`` builds its env through ``EnvConfig.of_version``: v0 without the governor."""
+    assert EnvConfig.of_version("v0", max_steps=30) == EnvConfig.v0(max_steps=30)
+    assert EnvConfig.of_version("v1", max_steps=30) == EnvConfig(max_steps=30)
+    assert EnvConfig.of_version("v2", max_steps=30) == EnvConfig.v2(max_steps=30)
+    with pytest.raises(ValueError, match="version must be one of"):
+        EnvConfig.of_version("v7")
+
+
 def test_v2_observes_the_elapsed_share_of_the_episode_and_moves_as_v1():
     v1, v2 = EnvConfig(max_steps=30), EnvConfig.v2(max_steps=30)
     assert (v1.observation_size, v2.observation_size) == (OBSERVATION_SIZE, OBSERVATION_SIZE + 1) == (36, 37)
