@@ -176,13 +176,12 @@ def test_every_shipped_seed_of_the_v2_final_policy_rises_from_the_side_and_swing
     planner (150K; seed 0 is pinned above): seed 1 +0.126 m over the straight reach from the side
     and 0.074 m sideways from the top, seed 2 +0.128 m and 0.061 m; their RL-Mix, told the side
     from the top, does not swing (0.029 m, 0.012 m)."""
-    from planners.base import make_planner
-    from planners.sac_variants import V2_FINAL_POLICY
+    from app.cli_evaluate import _seed_factory  # what `legible evaluate --policy-seed` loads
 
-    policy = V2_FINAL_POLICY.parent.parent / f"seed{seed}" / "policy.zip"
+    on_seed = _seed_factory(seed)
     rows = {(r["planner"], r["viewpoint"]): r for r in hard_scene_rows(
-        {"sac-v2-final": make_planner("sac-v2-final", policy_path=policy),
-         "rlmix-v2-final": make_planner("rlmix-v2-final", policy_path=policy)}, make_planner("straight"))}
+        {"sac-v2-final": on_seed("sac-v2-final"), "rlmix-v2-final": on_seed("rlmix-v2-final")}, on_seed("straight"))}
+    assert rows["sac-v2-final", "side"]["policy"].endswith(f"/seed{seed}/policy.zip")
     assert rows["sac-v2-final", "side"]["meets_target"] and rows["sac-v2-final", "top"]["meets_target"], rows
     assert rows["sac-v2-final", "side"]["rise_over_straight"] == pytest.approx(rise, abs=0.002)
     assert rows["sac-v2-final", "top"]["sideways_swing"] == pytest.approx(swing, abs=0.002)
